@@ -1,6 +1,6 @@
 //! Planar rigid-body and articulated-body inertias.
 
-use super::{Force, Motion, Real, Transform};
+use super::{Force, Motion, Real, Transform, fma};
 use nalgebra::Matrix3;
 use std::ops::{Add, AddAssign};
 
@@ -65,9 +65,9 @@ impl Inertia {
     #[inline(always)]
     pub fn mul_motion(&self, v: &Motion) -> Force {
         Force {
-            n: self.i_o * v.w - self.h[1] * v.vx + self.h[0] * v.vy,
-            fx: -self.h[1] * v.w + self.m * v.vx,
-            fy: self.h[0] * v.w + self.m * v.vy,
+            n: fma(self.i_o, v.w, fma(-self.h[1], v.vx, self.h[0] * v.vy)),
+            fx: fma(-self.h[1], v.w, self.m * v.vx),
+            fy: fma(self.h[0], v.w, self.m * v.vy),
         }
     }
 
@@ -79,8 +79,8 @@ impl Inertia {
         let r = b_x_a.r;
         Inertia {
             m: self.m,
-            h: [h[0] + self.m * r[0], h[1] + self.m * r[1]],
-            i_o: self.i_o + self.m * (r[0] * r[0] + r[1] * r[1]) + 2.0 * (r[0] * h[0] + r[1] * h[1]),
+            h: [fma(self.m, r[0], h[0]), fma(self.m, r[1], h[1])],
+            i_o: fma(self.m, fma(r[0], r[0], r[1] * r[1]), fma(2.0, fma(r[0], h[0], r[1] * h[1]), self.i_o)),
         }
     }
 

@@ -1,6 +1,6 @@
 //! Planar coordinate transforms (RBDA's `plnr`).
 
-use super::{Force, Motion, Real};
+use super::{Force, Motion, Real, fma};
 use nalgebra::Matrix3;
 
 /// A planar coordinate transform `b_x_a` from frame A to frame B, where B is rotated by `theta`
@@ -58,41 +58,41 @@ impl Transform {
     pub fn apply_motion(&self, m: &Motion) -> Motion {
         let (c, s) = (self.c, self.s);
         // velocity of the body point at B's origin, still in A axes
-        let vx = m.vx - m.w * self.r[1];
-        let vy = m.vy + m.w * self.r[0];
-        Motion { w: m.w, vx: c * vx + s * vy, vy: -s * vx + c * vy }
+        let vx = fma(-m.w, self.r[1], m.vx);
+        let vy = fma(m.w, self.r[0], m.vy);
+        Motion { w: m.w, vx: fma(c, vx, s * vy), vy: fma(c, vy, -s * vx) }
     }
 
     /// Motion vector from B back to A coordinates (`a_x_b m`).
     #[inline(always)]
     pub fn inv_apply_motion(&self, m: &Motion) -> Motion {
         let (c, s) = (self.c, self.s);
-        let vx = c * m.vx - s * m.vy;
-        let vy = s * m.vx + c * m.vy;
-        Motion { w: m.w, vx: vx + m.w * self.r[1], vy: vy - m.w * self.r[0] }
+        let vx = fma(c, m.vx, -s * m.vy);
+        let vy = fma(s, m.vx, c * m.vy);
+        Motion { w: m.w, vx: fma(m.w, self.r[1], vx), vy: fma(-m.w, self.r[0], vy) }
     }
 
     /// Force vector from A to B coordinates (`b_xstar_a f`).
     #[inline(always)]
     pub fn apply_force(&self, f: &Force) -> Force {
         let (c, s) = (self.c, self.s);
-        let n = f.n - (self.r[0] * f.fy - self.r[1] * f.fx);
-        Force { n, fx: c * f.fx + s * f.fy, fy: -s * f.fx + c * f.fy }
+        let n = f.n - fma(self.r[0], f.fy, -self.r[1] * f.fx);
+        Force { n, fx: fma(c, f.fx, s * f.fy), fy: fma(c, f.fy, -s * f.fx) }
     }
 
     /// Force vector from B back to A coordinates (`a_xstar_b f = (b_x_a)^T f`).
     #[inline(always)]
     pub fn inv_apply_force(&self, f: &Force) -> Force {
         let (c, s) = (self.c, self.s);
-        let fx = c * f.fx - s * f.fy;
-        let fy = s * f.fx + c * f.fy;
-        Force { n: f.n + self.r[0] * fy - self.r[1] * fx, fx, fy }
+        let fx = fma(c, f.fx, -s * f.fy);
+        let fy = fma(s, f.fx, c * f.fy);
+        Force { n: fma(self.r[0], fy, fma(-self.r[1], fx, f.n)), fx, fy }
     }
 
     /// A point given in B coordinates, in A coordinates.
     #[inline(always)]
     pub fn inv_apply_point(&self, p: [Real; 2]) -> [Real; 2] {
-        [self.r[0] + self.c * p[0] - self.s * p[1], self.r[1] + self.s * p[0] + self.c * p[1]]
+        [fma(self.c, p[0], fma(-self.s, p[1], self.r[0])), fma(self.s, p[0], fma(self.c, p[1], self.r[1]))]
     }
 
     /// A point given in A coordinates, in B coordinates.
@@ -100,26 +100,30 @@ impl Transform {
     pub fn apply_point(&self, p: [Real; 2]) -> [Real; 2] {
         let dx = p[0] - self.r[0];
         let dy = p[1] - self.r[1];
-        [self.c * dx + self.s * dy, -self.s * dx + self.c * dy]
+        [fma(self.c, dx, self.s * dy), fma(self.c, dy, -self.s * dx)]
     }
 
     /// A free vector (direction) given in B coordinates, in A coordinates.
     #[inline(always)]
     pub fn inv_rotate(&self, v: [Real; 2]) -> [Real; 2] {
-        [self.c * v[0] - self.s * v[1], self.s * v[0] + self.c * v[1]]
+        [fma(self.c, v[0], -self.s * v[1]), fma(self.s, v[0], self.c * v[1])]
     }
 
     /// A free vector given in A coordinates, in B coordinates.
     #[inline(always)]
     pub fn rotate(&self, v: [Real; 2]) -> [Real; 2] {
-        [self.c * v[0] + self.s * v[1], -self.s * v[0] + self.c * v[1]]
+        [fma(self.c, v[0], self.s * v[1]), fma(self.c, v[1], -self.s * v[0])]
     }
 
     /// Composition: with `self = c_x_b` and `rhs = b_x_a`, returns `c_x_a = c_x_b * b_x_a`.
     #[inline(always)]
     pub fn compose(&self, b_x_a: &Transform) -> Transform {
         let r = b_x_a.inv_apply_point(self.r);
-        Transform { c: self.c * b_x_a.c - self.s * b_x_a.s, s: self.s * b_x_a.c + self.c * b_x_a.s, r }
+        Transform {
+            c: fma(self.c, b_x_a.c, -self.s * b_x_a.s),
+            s: fma(self.s, b_x_a.c, self.c * b_x_a.s),
+            r,
+        }
     }
 
     /// The inverse transform `a_x_b`.

@@ -19,7 +19,7 @@
 //! 3. rotate by the quadrant `k mod 4`: swap sine and cosine when k is odd and flip the signs
 //!    by the bits of k (integer operations on the bit patterns, no branch and no table).
 
-use super::Real;
+use super::{Real, fma};
 
 const FRAC_2_PI: Real = std::f64::consts::FRAC_2_PI;
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3: the first two with their low 33 bits zero.
@@ -121,23 +121,32 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
 fn kernel(x: Real) -> (Real, Real) {
     // round to nearest by the 1.5 * 2^52 trick: the C library's `round` is a call on baseline
     // x86-64, and the integer quadrant falls out of the low bits of the mantissa
-    let shifted = x * FRAC_2_PI + ROUND_MAGIC;
+    let shifted = fma(x, FRAC_2_PI, ROUND_MAGIC);
     let quadrant = shifted.to_bits();
     let k = shifted - ROUND_MAGIC;
-    let r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3;
+    // k PIO2_1 and k PIO2_2 are exact, so fused or not these steps round the same
+    let r = fma(-k, PIO2_3, fma(-k, PIO2_2, fma(-k, PIO2_1, x)));
     let z = r * r;
     let z2 = z * z;
     let z4 = z2 * z2;
     // the tails after the leading terms, by Estrin's scheme (a short dependency chain)
-    let ps = (S[1] + S[2] * z) + z2 * (S[3] + S[4] * z) + z4 * ((S[5] + S[6] * z) + z2 * (S[7] + S[8] * z));
-    let pc = (C[2] + C[3] * z) + z2 * (C[4] + C[5] * z) + z4 * ((C[6] + C[7] * z) + z2 * (C[8] + C[9] * z));
+    let ps = fma(
+        z4,
+        fma(z2, fma(S[8], z, S[7]), fma(S[6], z, S[5])),
+        fma(z2, fma(S[4], z, S[3]), fma(S[2], z, S[1])),
+    );
+    let pc = fma(
+        z4,
+        fma(z2, fma(C[9], z, C[8]), fma(C[7], z, C[6])),
+        fma(z2, fma(C[5], z, C[4]), fma(C[3], z, C[2])),
+    );
     // sin r = r + r^3 P(z): the leading term exact, the rounding of the tail a fraction of it
-    let s = r + (r * z) * ps;
+    let s = fma(r * z, ps, r);
     // cos r = 1 - z/2 + z^2 Q(z) with `w = 1 - z/2` and its rounding error added back
     // (`(1 - w) - z/2` is exact), so that the large leading part carries no rounding
     let hz = 0.5 * z;
     let w = 1.0 - hz;
-    let c = w + (((1.0 - w) - hz) + z2 * pc);
+    let c = w + fma(z2, pc, (1.0 - w) - hz);
     // (sin, cos)(r + k pi/2) for k mod 4 = 0, 1, 2, 3: (s, c), (c, -s), (-s, -c), (-c, s);
     // a select and two sign flips, which vectorise (the quadrant is unpredictable)
     let (a, b) = if quadrant & 1 != 0 { (c, s) } else { (s, c) };
