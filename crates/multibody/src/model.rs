@@ -37,6 +37,21 @@ impl JointType {
         }
     }
 
+    /// `S` in world coordinates for a successor body at `x_world` (`0_X_i S`), written out per
+    /// joint type: a revolute joint's axis through the body origin `r` is `[1, r_y, -r_x]`.
+    #[inline(always)]
+    pub fn world_s(&self, x_world: &Transform) -> Motion {
+        let r = x_world.r;
+        match *self {
+            JointType::Revolute => Motion::new(1.0, r[1], -r[0]),
+            JointType::RevoluteCw => Motion::new(-1.0, -r[1], r[0]),
+            JointType::Prismatic { axis } => {
+                let u = x_world.inv_rotate(axis);
+                Motion::new(0.0, u[0], u[1])
+            }
+        }
+    }
+
     /// The joint transform `X_J(q)` from the joint frame on the parent to the successor body.
     #[inline(always)]
     pub fn jcalc(&self, q: Real) -> Transform {
@@ -264,6 +279,13 @@ pub struct Model {
 }
 
 impl Model {
+    /// Whether the tree is a serial chain (every body hangs on the one before it,
+    /// `parent(i) = i - 1`): the algorithms take their chain loops then.
+    #[inline]
+    pub fn is_chain(&self) -> bool {
+        (1..self.nb).all(|i| self.parent[i] == i - 1)
+    }
+
     /// Number of degrees of freedom (`q.len()`).
     #[inline]
     pub fn nv(&self) -> usize {

@@ -54,6 +54,7 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
 pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     let nb = model.nb;
     let n = model.nv();
+    let chain = model.is_chain();
     // 1 and 2 in one inward pass: `i_c_world[i]` first collects the children's composites,
     // then gets body i's own inertia in world coordinates (no transform left in the sum)
     // local slices of the disjoint fields: their pointers stay in registers through the loop
@@ -65,26 +66,42 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     let n1 = nb - 1;
     let (s0, s1, s2, f0, f1, f2) =
         (&mut s0[..n1], &mut s1[..n1], &mut s2[..n1], &mut f0[..n1], &mut f1[..n1], &mut f2[..n1]);
-    icw.fill(Inertia::ZERO);
-    for i in (1..nb).rev() {
-        let x = &x_world[i];
-        let ic = icw[i] + inertia[i].transform_to_parent(x);
-        icw[i] = ic;
-        let p = parent[i];
-        if p != 0 {
-            icw[p] += ic;
+    if chain {
+        // a chain: the composite of the body below in registers, every slice cut to the
+        // loop's length (no bounds checks, no read-modify-write of the parent's composite)
+        icw[0] = Inertia::ZERO;
+        let (icw, x_world, inertia, joint) = (&mut icw[1..], &x_world[1..], &inertia[1..], &joint[1..]);
+        let mut acc = Inertia::ZERO;
+        for k in (0..n1).rev() {
+            let x = &x_world[k];
+            acc += inertia[k].transform_to_parent(x);
+            icw[k] = acc;
+            let s = joint[k].world_s(x);
+            let f = acc.mul_motion(&s);
+            (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
+            (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
         }
-        let s: Motion = x.inv_apply_motion(&joint[i].s());
-        let f: Force = ic.mul_motion(&s);
-        (s0[i - 1], s1[i - 1], s2[i - 1]) = (s.w, s.vx, s.vy);
-        (f0[i - 1], f1[i - 1], f2[i - 1]) = (f.n, f.fx, f.fy);
+    } else {
+        icw.fill(Inertia::ZERO);
+        for i in (1..nb).rev() {
+            let x = &x_world[i];
+            let ic = icw[i] + inertia[i].transform_to_parent(x);
+            icw[i] = ic;
+            let p = parent[i];
+            if p != 0 {
+                icw[p] += ic;
+            }
+            let s: Motion = joint[i].world_s(x);
+            let f: Force = ic.mul_motion(&s);
+            (s0[i - 1], s1[i - 1], s2[i - 1]) = (s.w, s.vx, s.vy);
+            (f0[i - 1], f1[i - 1], f2[i - 1]) = (f.n, f.fx, f.fy);
+        }
     }
     // 3. the entries
     let [s0, s1, s2] = &data.crba_s;
     let [f0, f1, f2] = &data.crba_f;
     let (s0, s1, s2, f0, f1, f2) = (&s0[..n], &s1[..n], &s2[..n], &f0[..n], &f1[..n], &f2[..n]);
     let h = data.h.as_mut_slice();
-    let chain = (1..nb).all(|i| model.parent[i] == i - 1);
     if chain {
         chain_entries(h, s0, s1, s2, f0, f1, f2, &model.armature[1..]);
     } else {
@@ -93,11 +110,11 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
         for i in 1..nb {
             let c = i - 1;
             let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
-            h[c + c * n] = s0[c] * fa + s1[c] * fb + s2[c] * fc + model.armature[i];
+            h[c + c * n] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + model.armature[i];
             let mut j = model.parent[i];
             while j != 0 {
                 let r = j - 1;
-                let v = s0[r] * fa + s1[r] * fb + s2[r] * fc;
+                let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
                 h[r + c * n] = v;
                 h[c + r * n] = v;
                 j = model.parent[j];
