@@ -123,8 +123,31 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     }
 }
 
-/// Below this many joints [`chain_entries`] takes its scalar path.
-const SMALL: usize = 8;
+/// Below this many joints [`chain_entries`] takes the straight-line code of [`entries_fixed`]:
+/// up to here the columns are too short for the vector loops (4 lanes, unrolled twice) to
+/// leave their scalar remainders, and their set-up per column cost more than the entries
+/// (at N = 12 the loops ran 1580 instructions per call, the fixed-size kernel 980).
+const SMALL: usize = 16;
+
+/// One [`entries_fixed`] instance per size below [`SMALL`] (index N - 1).
+type EntriesFn = fn(&mut [Real], [&[Real]; 3], [&[Real]; 3], &[Real]);
+const FIXED: [EntriesFn; SMALL - 1] = [
+    entries_fixed::<1>,
+    entries_fixed::<2>,
+    entries_fixed::<3>,
+    entries_fixed::<4>,
+    entries_fixed::<5>,
+    entries_fixed::<6>,
+    entries_fixed::<7>,
+    entries_fixed::<8>,
+    entries_fixed::<9>,
+    entries_fixed::<10>,
+    entries_fixed::<11>,
+    entries_fixed::<12>,
+    entries_fixed::<13>,
+    entries_fixed::<14>,
+    entries_fixed::<15>,
+];
 
 /// The entries of H for a serial chain, column by column, all of them (no mirroring pass):
 /// column c holds `S^w_j . F_c` for the ancestors j < c and `S^w_c . F_k` for the
@@ -154,17 +177,7 @@ fn chain_entries(
     let (s1, s2, f0, f1, f2, armature) = (&s1[..n], &s2[..n], &f0[..n], &f1[..n], &f2[..n], &armature[..n]);
     if n < SMALL {
         // a few entries: straight-line code beats setting up vector loops per column
-        let f = match n {
-            0 => return,
-            1 => entries_fixed::<1>,
-            2 => entries_fixed::<2>,
-            3 => entries_fixed::<3>,
-            4 => entries_fixed::<4>,
-            5 => entries_fixed::<5>,
-            6 => entries_fixed::<6>,
-            _ => entries_fixed::<7>,
-        };
-        f(h, [s0, s1, s2], [f0, f1, f2], armature);
+        FIXED[n - 1](h, [s0, s1, s2], [f0, f1, f2], armature);
         return;
     }
     for (c, col) in h.chunks_exact_mut(n).enumerate() {
@@ -184,7 +197,7 @@ fn chain_entries(
     }
 }
 
-/// [`chain_entries`] for a chain of N < 8 joints on fixed-size arrays: every bound is known at
+/// [`chain_entries`] for a chain of N < [`SMALL`] joints on fixed-size arrays: every bound is known at
 /// compile time, so the loops unroll into straight-line code without bounds checks (at N = 3
 /// half the instructions of the same loops over slices). Each entry above the diagonal is
 /// computed once and stored on both sides.
