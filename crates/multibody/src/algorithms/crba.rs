@@ -82,13 +82,20 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
             (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
         }
     } else {
+        // a tree: a composite goes to its parent in registers when the parent is the next
+        // body of the pass (along every chain segment of the tree), through memory otherwise,
+        // so that the chains do not wait on a store and its reload per body
         icw.fill(Inertia::ZERO);
+        let mut carry = Inertia::ZERO;
         for i in (1..nb).rev() {
             let x = &x_world[i];
-            let ic = icw[i] + inertia[i].transform_to_parent(x);
+            let ic = icw[i] + carry + inertia[i].transform_to_parent(x);
             icw[i] = ic;
             let p = parent[i];
-            if p != 0 {
+            carry = Inertia::ZERO;
+            if p == i - 1 {
+                carry = ic;
+            } else if p != 0 {
                 icw[p] += ic;
             }
             let s: Motion = joint[i].world_s(x);

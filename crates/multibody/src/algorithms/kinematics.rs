@@ -63,33 +63,21 @@ pub fn forward_kinematics_acc(
 pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
     joint_sin_cos(data, q);
     let nb = model.nb;
-    if model.is_chain() {
-        // a chain: the parent's pose stays in registers, and every slice is cut to the
-        // loop's length (no bounds checks)
-        let n = nb - 1;
-        let (x_up, x_world) = (&mut data.x_up[1..nb], &mut data.x_world[..nb]);
-        let (joint, x_tree) = (&model.joint_type[1..nb], &model.x_tree[1..nb]);
-        let (q, sq, cq) = (&q[..n], &data.sin_q[..n], &data.cos_q[..n]);
-        let mut prev = x_world[0];
-        let x_world = &mut x_world[1..];
-        for k in 0..n {
-            let x = x_up_from(joint[k], q[k], sq[k], cq[k], &x_tree[k]);
-            prev = x.compose(&prev);
-            x_up[k] = x;
-            x_world[k] = prev;
-        }
-        return;
-    }
-    // a tree: the same with the parent's pose loaded by index (slices cut to the loop's
-    // length, so that only that index is checked)
+    // the parent's pose from registers when it is the body just done (along a chain and along
+    // every chain segment of a tree: no wait on a store and its reload per body), from memory
+    // otherwise; every slice cut to the loop's length, so that only the parent index is checked
     let (x_up, x_world) = (&mut data.x_up[..nb], &mut data.x_world[..nb]);
     let (joint, x_tree, parent) = (&model.joint_type[..nb], &model.x_tree[..nb], &model.parent[..nb]);
     let n = nb - 1;
     let (q, sq, cq) = (&q[..n], &data.sin_q[..n], &data.cos_q[..n]);
+    let mut prev = x_world[0];
     for i in 1..nb {
         let x = x_up_from(joint[i], q[i - 1], sq[i - 1], cq[i - 1], &x_tree[i]);
+        let p = parent[i];
+        let xp = if p == i - 1 { prev } else { x_world[p] };
+        prev = x.compose(&xp);
         x_up[i] = x;
-        x_world[i] = x.compose(&x_world[parent[i]]);
+        x_world[i] = prev;
     }
 }
 

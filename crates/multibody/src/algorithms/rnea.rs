@@ -91,37 +91,45 @@ pub(crate) fn rnea_passes(
         (&model.parent[..nb], &model.joint_type[..nb], &model.inertia[..nb], &model.x_tree[..nb]);
     v_all[0] = Motion::ZERO;
     a_all[0] = Motion::new(0.0, -g[0], -g[1]);
+    // the parent's pose, velocity and acceleration from registers when it is the body just
+    // done (along every chain segment: no wait on a store and its reload per body)
+    let (mut xw_prev, mut v_prev, mut a_prev) = (x_world[0], v_all[0], a_all[0]);
     for i in 1..nb {
         let p = parent[i];
         let jt = joint[i];
+        let (xw_p, v_p, a_p) = if p == i - 1 { (xw_prev, v_prev, a_prev) } else { (x_world[p], v_all[p], a_all[p]) };
         let x = match q {
             Some(q) => {
                 let x = x_up_from(jt, q[i - 1], sin_q[i - 1], cos_q[i - 1], &x_tree[i]);
                 x_up[i] = x;
-                x_world[i] = x.compose(&x_world[p]);
+                xw_prev = x.compose(&xw_p);
+                x_world[i] = xw_prev;
                 x
             }
             None => x_up[i],
         };
-        let mut a = x.apply_motion(&a_all[p]);
+        let mut a = x.apply_motion(&a_p);
         if let Some(qdd) = qdd {
             jt.add_s(&mut a, qdd[i - 1]);
         }
         let inertia = &inertia_all[i];
         let f = match qd {
             Some(qd) => {
-                let mut v = x.apply_motion(&v_all[p]);
+                let mut v = x.apply_motion(&v_p);
                 jt.add_s(&mut v, qd[i - 1]);
                 a += jt.v_cross_s(&v, qd[i - 1]);
                 v_all[i] = v;
+                v_prev = v;
                 inertia.mul_motion(&a) + v.cross_force(&inertia.mul_motion(&v))
             }
             None => {
                 v_all[i] = Motion::ZERO;
+                v_prev = Motion::ZERO;
                 inertia.mul_motion(&a)
             }
         };
         a_all[i] = a;
+        a_prev = a;
         f_all[i] = match f_ext {
             ExternalForces::None => f,
             ExternalForces::World(fe) => f - x_world[i].apply_force(&fe[i - 1]),
@@ -130,17 +138,26 @@ pub(crate) fn rnea_passes(
     }
     let out = &mut out[..nb - 1];
     let armature = &model.armature[..nb];
+    // a child's force goes to its parent in registers when the parent is the next body of
+    // the pass, through memory otherwise
+    let mut carry = Force::ZERO;
     for i in (1..nb).rev() {
-        let f = f_all[i];
+        let f = f_all[i] + carry;
+        f_all[i] = f;
         let mut t = joint[i].s_dot(&f);
         if let Some(qdd) = qdd {
             t += armature[i] * qdd[i - 1];
         }
         out[i - 1] = t;
         let p = parent[i];
+        carry = Force::ZERO;
         if p != 0 {
             let up = x_up[i].inv_apply_force(&f);
-            f_all[p] += up;
+            if p == i - 1 {
+                carry = up;
+            } else {
+                f_all[p] += up;
+            }
         }
     }
 }
