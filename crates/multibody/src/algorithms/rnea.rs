@@ -97,7 +97,8 @@ pub(crate) fn rnea_passes(
     for i in 1..nb {
         let p = parent[i];
         let jt = joint[i];
-        let (xw_p, v_p, a_p) = if p == i - 1 { (xw_prev, v_prev, a_prev) } else { (x_world[p], v_all[p], a_all[p]) };
+        let (xw_p, v_p, a_p) =
+            if p == i - 1 { (xw_prev, v_prev, a_prev) } else { (x_world[p], v_all[p], a_all[p]) };
         let x = match q {
             Some(q) => {
                 let x = x_up_from(jt, q[i - 1], sin_q[i - 1], cos_q[i - 1], &x_tree[i]);

@@ -119,11 +119,7 @@ impl Transform {
     #[inline(always)]
     pub fn compose(&self, b_x_a: &Transform) -> Transform {
         let r = b_x_a.inv_apply_point(self.r);
-        Transform {
-            c: fma(self.c, b_x_a.c, -self.s * b_x_a.s),
-            s: fma(self.s, b_x_a.c, self.c * b_x_a.s),
-            r,
-        }
+        Transform { c: fma(self.c, b_x_a.c, -self.s * b_x_a.s), s: fma(self.s, b_x_a.c, self.c * b_x_a.s), r }
     }
 
     /// The inverse transform `a_x_b`.
