@@ -570,17 +570,7 @@ fn switching_g_keeps_commands_and_state_consistent() {
     // the paper's pose at 13.5 s: q2 = 0, q3 = 1.5, balanced at rest
     let model = models::triple_pendulum();
     let mut data = Data::new(&model);
-    let cx = |q1: Real, data: &mut Data| center_of_mass(&model, data, &[q1, 0.0, 1.5]).unwrap()[0];
-    let (mut a, mut b) = (-1.0, 1.0);
-    for _ in 0..100 {
-        let m = 0.5 * (a + b);
-        if cx(m, &mut data).signum() == cx(a, &mut data).signum() {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
-    let q = [a, 0.0, 1.5];
+    let q = [common::balanced_q1(&model, 0.0, 1.5), 0.0, 1.5];
     let zero = [0.0; 3];
     let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
     let old = sys.mapping().clone();

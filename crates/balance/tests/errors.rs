@@ -1,5 +1,7 @@
 //! Every error of the balance crate, from the input that causes it.
 
+mod common;
+
 use nalgebra::DMatrix;
 use planar_balance::{
     BalanceSystem, Controller, Error, LowPass, Mapping, Poles, Reference, Settings, TimeConstant,
@@ -123,15 +125,7 @@ fn d_near_zero_is_no_velocity_gain() {
     };
     let grid: Vec<Real> = (0..=300).map(|k| k as Real * 0.01).collect();
     let k = (0..300).find(|&k| d(grid[k]).signum() != d(grid[k + 1]).signum()).expect("D changes sign");
-    let (mut a, mut b) = (grid[k], grid[k + 1]);
-    for _ in 0..200 {
-        let m = 0.5 * (a + b);
-        if d(m).signum() == d(a).signum() {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
+    let a = common::bisect(&mut d, (grid[k], grid[k + 1]), 200);
     let err = sys.update(&[0.0, 0.0, a], &[0.0; 3]).unwrap_err();
     assert!(matches!(err, Error::NoVelocityGain { gv, .. } if gv.abs() < 1e-9));
     let g = sys.gains();

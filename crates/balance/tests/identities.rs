@@ -217,18 +217,7 @@ fn triple_pendulum_after_the_redefinition_of_y2() {
     let model = models::triple_pendulum();
     let mut sys =
         BalanceSystem::new(&model, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap();
-    let mut data = Data::new(&model);
-    let cx = |q1: Real, data: &mut Data| center_of_mass(&model, data, &[q1, 0.0, 1.5]).unwrap()[0];
-    let (mut a, mut b) = (-1.0, 1.0);
-    assert!(cx(a, &mut data).signum() != cx(b, &mut data).signum());
-    for _ in 0..100 {
-        let m = 0.5 * (a + b);
-        if cx(m, &mut data).signum() == cx(a, &mut data).signum() {
-            a = m;
-        } else {
-            b = m;
-        }
-    }
+    let a = common::balanced_q1(&model, 0.0, 1.5);
     let pg = sys.update(&[a, 0.0, 1.5], &[0.0; 3]).unwrap();
     assert!((pg.y[0] - 0.0).abs() < 1e-12 && (pg.y[1] - 1.5).abs() < 1e-12);
     assert!((pg.y1 - 282.0).abs() < 10.0, "Y1 = {}", pg.y1);

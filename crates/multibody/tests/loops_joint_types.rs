@@ -7,7 +7,9 @@
 //! prismatic joint; projection and KKT must both agree with it, and the loop force at the
 //! ground pivot must satisfy Newton's law for the rocker of the reference.
 
-use planar_multibody::loops::mechanisms::{FourBar, bar, four_bar_closed_form, wrap};
+use planar_multibody::loops::mechanisms::{
+    FourBar, bar, four_bar_builder, four_bar_closed_form, slider_crank_closed_form, slider_crank_on, wrap,
+};
 use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, LoopSimOptions, LoopSimulator, assemble, assemble_velocities,
     constraint_residual, forward_dynamics, forward_dynamics_kkt,
@@ -31,27 +33,14 @@ fn both(model: &Model, q: &[f64], qd: &[f64], tau: &[f64], tau_loop: &[f64]) -> 
     (a.as_slice().to_vec(), ld)
 }
 
-/// The reference four-bar (crank, coupler, rocker on the base at `(d, 0)`) with `extra` added
-/// to the rocker's inertia (in the rocker's frame: origin at the pivot, x towards the tip).
+/// The reference four-bar (`mechanisms::four_bar`: crank, coupler, rocker on the base at
+/// `(d, 0)`) with `extra` welded to the rocker (in the rocker's frame: origin at the pivot, x
+/// towards the tip), which adds it to the rocker's inertia.
 fn reference_four_bar(p: &FourBar, extra: Option<Inertia>) -> Model {
-    let mut b = ModelBuilder::new();
-    let rocker = match extra {
-        Some(e) => bar(p.density * p.c, p.c) + e,
-        None => bar(p.density * p.c, p.c),
-    };
-    b.add_body("crank", "world", JointSpec::revolute("crank"), bar(p.density * p.a, p.a)).unwrap();
-    b.add_body("coupler", "crank", JointSpec::revolute("coupler").at(p.a, 0.0), bar(p.density * p.b, p.b))
-        .unwrap();
-    b.add_body("rocker", "world", JointSpec::revolute("rocker").at(p.d, 0.0), rocker).unwrap();
-    b.add_loop_joint(
-        "loop",
-        LoopJointType::Revolute,
-        "rocker",
-        Transform::translation([p.c, 0.0]),
-        "coupler",
-        Transform::translation([p.b, 0.0]),
-    )
-    .unwrap();
+    let mut b = four_bar_builder(p).unwrap();
+    if let Some(e) = extra {
+        b.add_body("rocker_extra", "rocker", JointSpec::fixed("rocker_extra"), e).unwrap();
+    }
     b.build().unwrap()
 }
 
@@ -240,25 +229,6 @@ fn weld_between_two_moving_bodies_equals_a_heavier_rocker() {
     }
 }
 
-/// The slider-crank of reference: the slider on a tree prismatic joint along `u` through
-/// `p0`, the rod pinned to it by a revolute loop joint.
-fn reference_slider_crank(r: f64, l: f64, p0: [f64; 2], u: [f64; 2], slider: Inertia) -> Model {
-    let mut b = ModelBuilder::new();
-    b.add_body("crank", "world", JointSpec::revolute("crank"), bar(r, r)).unwrap();
-    b.add_body("rod", "crank", JointSpec::revolute("rod").at(r, 0.0), bar(l, l)).unwrap();
-    b.add_body("slider", "world", JointSpec::prismatic("slide", u).at(p0[0], p0[1]), slider).unwrap();
-    b.add_loop_joint(
-        "wrist_pin",
-        LoopJointType::Revolute,
-        "slider",
-        Transform::IDENTITY,
-        "rod",
-        Transform::translation([l, 0.0]),
-    )
-    .unwrap();
-    b.build().unwrap()
-}
-
 #[test]
 fn prismatic_loop_joint_to_the_base_on_a_tilted_line_equals_a_tree_slider() {
     let (r, l) = (0.3, 1.0);
@@ -266,7 +236,9 @@ fn prismatic_loop_joint_to_the_base_on_a_tilted_line_equals_a_tree_slider() {
     let alpha: f64 = 0.6;
     let u = [alpha.cos(), alpha.sin()];
     let slider = Inertia::new(0.5, [0.04, -0.02], 0.01);
-    let reference = reference_slider_crank(r, l, p0, u, slider);
+    // the reference: the slider on a tree prismatic joint along `u` through `p0`, the rod
+    // pinned to it by a revolute loop joint
+    let reference = slider_crank_on(r, l, p0, u, slider).unwrap();
     // the chain: the slider hangs from the rod's tip on a pin; the guide is a prismatic loop
     // joint between the base and the slider, the direction given once by the axis and once by
     // a rotated frame on the base (and the same rotation on the slider's side)
@@ -291,13 +263,8 @@ fn prismatic_loop_joint_to_the_base_on_a_tilted_line_equals_a_tree_slider() {
         LoopData::with_independent(&reference, Independent::named(&reference, &["crank"]).unwrap()).unwrap();
     for (theta, w) in [(0.3, 2.0), (2.0, -1.0), (-2.4, 3.0)] {
         // closed form of the reference: the rod's tip on the line p0 + s u at distance l from
-        // the crank tip c, the root with the slider ahead of the crank
-        let c = [r * f64::cos(theta), r * f64::sin(theta)];
-        let e = [p0[0] - c[0], p0[1] - c[1]];
-        let (bq, cq) = (e[0] * u[0] + e[1] * u[1], e[0] * e[0] + e[1] * e[1] - l * l);
-        let s = -bq + (bq * bq - cq).sqrt();
-        let tip = [p0[0] + s * u[0], p0[1] + s * u[1]];
-        let rod_abs = (tip[1] - c[1]).atan2(tip[0] - c[0]);
+        // the crank tip, the root with the slider ahead of the crank
+        let (s, rod_abs) = slider_crank_closed_form(r, l, p0, u, theta).unwrap();
         let mut q = vec![theta, wrap(rod_abs - theta), s + 0.05];
         assemble(&reference, &mut ld_ref, &mut q, &AssemblyOptions::default()).unwrap();
         assert!((q[2] - s).abs() < 1e-10, "the reference closes at the closed form: {} vs {s}", q[2]);

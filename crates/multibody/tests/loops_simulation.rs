@@ -99,21 +99,10 @@ fn without_projection_baumgarte_bounds_the_drift() {
 fn simulate_looped_records_a_consistent_trace_and_saturates() {
     use planar_multibody::loops::simulate_looped;
     let p = FourBar::default();
-    let mut b = ModelBuilder::new();
-    let bar = planar_multibody::loops::mechanisms::bar;
-    b.add_body("crank", "world", JointSpec::revolute("crank").effort_limit(0.5), bar(p.a, p.a)).unwrap();
-    b.add_body("coupler", "crank", JointSpec::revolute("coupler").at(p.a, 0.0), bar(p.b, p.b)).unwrap();
-    b.add_body("rocker", "world", JointSpec::revolute("rocker").at(p.d, 0.0), bar(p.c, p.c)).unwrap();
-    b.add_loop_joint(
-        "loop",
-        LoopJointType::Revolute,
-        "rocker",
-        Transform::translation([p.c, 0.0]),
-        "coupler",
-        Transform::translation([p.b, 0.0]),
-    )
-    .unwrap();
-    let model = b.build().unwrap();
+    // the four-bar with the crank's torque limited to 0.5 N m
+    let mut model = four_bar(&p).unwrap();
+    let crank = model.joint_body("crank").unwrap();
+    model.limits[crank].effort = 0.5;
     let q0 = four_bar_closed_form(&p, 0.5, true).unwrap();
     let control = |_: f64, _: &[f64], _: &[f64], tau: &mut [f64], _: &mut [f64]| tau[0] = 100.0;
     let opts = LoopSimOptions { record_every: 10, ..Default::default() };

@@ -5,7 +5,7 @@
 //! against closed forms after assembly, so the frames, the axis and the plane reduction are
 //! all exercised.
 
-use planar_multibody::loops::mechanisms::{FourBar, four_bar_closed_form, wrap};
+use planar_multibody::loops::mechanisms::{FourBar, four_bar_closed_form, slider_crank_closed_form, wrap};
 use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, assemble, forward_dynamics, forward_dynamics_kkt,
 };
@@ -27,18 +27,28 @@ fn pin(name: &str, parent: &str, child: &str, x: f64) -> String {
     )
 }
 
+/// A robot of `links` pinned in series from the world, each `(link, joint, com_x, mass, x)`:
+/// the link's inertial and its joint at `x` along the previous link; `loop_joint` closes it.
+fn serial_robot(name: &str, links: &[(&str, &str, f64, f64, f64)], loop_joint: &str) -> String {
+    let mut parent = "world";
+    let mut body = String::new();
+    for &(link_name, joint, com_x, mass, x) in links {
+        body += &link(link_name, com_x, mass);
+        body += &pin(joint, parent, link_name, x);
+        parent = link_name;
+    }
+    format!("<robot name=\"{name}\"><link name=\"world\"/>{body}{loop_joint}</robot>")
+}
+
 /// A slider-crank in the x-z plane (crank 0.1, rod 0.3; tree world - crank - rod - slider)
 /// with `loop_joint` closing it.
 fn slider_crank(loop_joint: &str) -> String {
-    format!(
-        "<robot name=\"tilted\"><link name=\"world\"/>{}{}{}{}{}{}{loop_joint}</robot>",
-        link("crank", 0.05, 0.2),
-        pin("crank_joint", "world", "crank", 0.0),
-        link("rod", 0.15, 0.3),
-        pin("rod_joint", "crank", "rod", 0.1),
-        link("slider", 0.0, 0.5),
-        pin("pin", "rod", "slider", 0.3),
-    )
+    let links = [
+        ("crank", "crank_joint", 0.05, 0.2, 0.0),
+        ("rod", "rod_joint", 0.15, 0.3, 0.1),
+        ("slider", "pin", 0.0, 0.5, 0.3),
+    ];
+    serial_robot("tilted", &links, loop_joint)
 }
 
 #[test]
@@ -61,13 +71,9 @@ fn prismatic_loop_joint_on_a_rotated_origin_guides_the_slider_on_a_tilted_line()
     let slider = m.body_id("slider").unwrap();
     let mut d = Data::new(&m);
     for theta in [0.3, 1.4, 2.8, -1.0] {
-        // closed form: the slider at p0 + s u, at distance l from the crank tip c
-        let c = [r * f64::cos(theta), r * f64::sin(theta)];
-        let e = [p0[0] - c[0], p0[1] - c[1]];
-        let (bq, cq) = (e[0] * u[0] + e[1] * u[1], e[0] * e[0] + e[1] * e[1] - l * l);
-        let s = -bq + (bq * bq - cq).sqrt();
+        // closed form: the slider at p0 + s u, at distance l from the crank tip
+        let (s, rod_abs) = slider_crank_closed_form(r, l, p0, u, theta).unwrap();
         let tip = [p0[0] + s * u[0], p0[1] + s * u[1]];
-        let rod_abs = (tip[1] - c[1]).atan2(tip[0] - c[0]);
         // a guess near that branch; the crank is held
         let mut q = vec![theta, wrap(rod_abs - theta) + 0.05, -rod_abs - 0.05];
         assemble(&m, &mut ld, &mut q, &AssemblyOptions::default()).unwrap();
@@ -86,19 +92,18 @@ fn prismatic_loop_joint_on_a_rotated_origin_guides_the_slider_on_a_tilted_line()
 }
 
 /// Crank 0.3, coupler 1.0 and rocker 0.8 as one chain from the base (the rocker hangs from the
-/// coupler's tip pointing to the ground pivot), plus a stub pinned at the rocker's far end.
+/// coupler's tip pointing to the ground pivot).
+const FOUR_BAR_CHAIN: [(&str, &str, f64, f64, f64); 3] = [
+    ("crank", "crank_joint", 0.15, 0.3, 0.0),
+    ("coupler", "coupler_joint", 0.5, 1.0, 0.3),
+    ("rocker", "rocker_joint", 0.4, 0.8, 1.0),
+];
+
+/// [`FOUR_BAR_CHAIN`] plus a stub pinned at the rocker's far end.
 fn chain_with_stub(loop_joint: &str) -> String {
-    format!(
-        "<robot name=\"welded\"><link name=\"world\"/>{}{}{}{}{}{}{}{}{loop_joint}</robot>",
-        link("crank", 0.15, 0.3),
-        pin("crank_joint", "world", "crank", 0.0),
-        link("coupler", 0.5, 1.0),
-        pin("coupler_joint", "crank", "coupler", 0.3),
-        link("rocker", 0.4, 0.8),
-        pin("rocker_joint", "coupler", "rocker", 1.0),
-        link("stub", 0.05, 0.1),
-        pin("stub_joint", "rocker", "stub", 0.8),
-    )
+    let mut links = FOUR_BAR_CHAIN.to_vec();
+    links.push(("stub", "stub_joint", 0.05, 0.1, 0.8));
+    serial_robot("welded", &links, loop_joint)
 }
 
 #[test]
@@ -141,17 +146,11 @@ fn revolute_loop_joint_axis_may_point_along_minus_n() {
     // the four-bar of tests/data/four_bar.urdf closed at the base with the axis along +y
     // (the plane normal is -y): the same two rows, the same closure
     let chain = |axis: &str| {
-        format!(
-            "<robot name=\"fb\"><link name=\"world\"/>{}{}{}{}{}{}\
-             <loop_joint name=\"pivot\" type=\"revolute\"><parent link=\"world\"/><child link=\"rocker\"/>\
-             <origin xyz=\"1.0 0 0\"/><child_origin xyz=\"0.8 0 0\"/><axis xyz=\"{axis}\"/></loop_joint></robot>",
-            link("crank", 0.15, 0.3),
-            pin("crank_joint", "world", "crank", 0.0),
-            link("coupler", 0.5, 1.0),
-            pin("coupler_joint", "crank", "coupler", 0.3),
-            link("rocker", 0.4, 0.8),
-            pin("rocker_joint", "coupler", "rocker", 1.0),
-        )
+        let pivot = format!(
+            "<loop_joint name=\"pivot\" type=\"revolute\"><parent link=\"world\"/><child link=\"rocker\"/>\
+             <origin xyz=\"1.0 0 0\"/><child_origin xyz=\"0.8 0 0\"/><axis xyz=\"{axis}\"/></loop_joint>"
+        );
+        serial_robot("fb", &FOUR_BAR_CHAIN, &pivot)
     };
     let p = FourBar { a: 0.3, b: 1.0, c: 0.8, d: 1.0, density: 1.0 };
     let exact = four_bar_closed_form(&p, 0.7, true).unwrap();

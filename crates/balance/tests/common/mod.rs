@@ -1,7 +1,7 @@
-//! Seeded random robots and states for the balance tests.
+//! Seeded random robots and states, and the paper's balanced pose, for the balance tests.
 #![allow(dead_code)]
 
-use planar_multibody::{Inertia, JointSpec, Model, ModelBuilder, Real};
+use planar_multibody::{Data, Inertia, JointSpec, Model, ModelBuilder, Real, center_of_mass};
 
 /// A small deterministic generator (xorshift64*).
 pub struct Rng(pub u64);
@@ -68,4 +68,26 @@ pub fn random_g(rng: &mut Rng, n: usize) -> nalgebra::DMatrix<Real> {
 /// Relative closeness.
 pub fn close(a: Real, b: Real, rel: Real) -> bool {
     (a - b).abs() <= rel * (1.0 + a.abs().max(b.abs()))
+}
+
+/// A sign change of `f` in `[a, b]` narrowed by `steps` bisections: the end kept on `a`'s side.
+pub fn bisect(mut f: impl FnMut(Real) -> Real, (mut a, mut b): (Real, Real), steps: usize) -> Real {
+    for _ in 0..steps {
+        let m = 0.5 * (a + b);
+        if f(m).signum() == f(a).signum() {
+            a = m;
+        } else {
+            b = m;
+        }
+    }
+    a
+}
+
+/// The `q1` in [-1, 1] at which the 3-joint `model` with `q2`, `q3` held is balanced (its centre
+/// of mass above the support: c_x = 0), by 100 bisection steps.
+pub fn balanced_q1(model: &Model, q2: Real, q3: Real) -> Real {
+    let mut data = Data::new(model);
+    let mut cx = |q1: Real| center_of_mass(model, &mut data, &[q1, q2, q3]).unwrap()[0];
+    assert!(cx(-1.0).signum() != cx(1.0).signum(), "c_x keeps its sign on [-1, 1]");
+    bisect(cx, (-1.0, 1.0), 100)
 }

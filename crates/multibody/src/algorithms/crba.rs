@@ -68,7 +68,8 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
         (&mut s0[..n1], &mut s1[..n1], &mut s2[..n1], &mut f0[..n1], &mut f1[..n1], &mut f2[..n1]);
     if chain {
         // a chain: the composite of the body below in registers, every slice cut to the
-        // loop's length (no bounds checks, no read-modify-write of the parent's composite)
+        // loop's length. The tree loop below does the same for chains, but with the parent
+        // array, its bounds checks and the composites' reset: 5-12 % slower on the chains.
         icw[0] = Inertia::ZERO;
         let (icw, x_world, inertia, joint) = (&mut icw[1..], &x_world[1..], &inertia[1..], &joint[1..]);
         let mut acc = Inertia::ZERO;

@@ -145,15 +145,16 @@ pub fn wrap(x: Real) -> Real {
 /// height `e` (the offset), closed by the revolute loop joint `wrist_pin` between the rod's
 /// far end and the slider. Masses: bars of 1 kg/m and a 0.5 kg slider.
 pub fn slider_crank(r: Real, l: Real, e: Real) -> Result<Model> {
+    slider_crank_on(r, l, [0.0, e], [1.0, 0.0], Inertia::new(0.5, [0.0, 0.0], 0.01))
+}
+
+/// [`slider_crank`] with the slider's guide through `p0` along the unit direction `u` (q2 is
+/// the slider's position `s` along it, from `p0`) and the slider's inertia `slider`.
+pub fn slider_crank_on(r: Real, l: Real, p0: [Real; 2], u: [Real; 2], slider: Inertia) -> Result<Model> {
     let mut b = ModelBuilder::new();
     b.add_body("crank", "world", JointSpec::revolute("crank"), bar(r, r))?;
     b.add_body("rod", "crank", JointSpec::revolute("rod").at(r, 0.0), bar(l, l))?;
-    b.add_body(
-        "slider",
-        "world",
-        JointSpec::prismatic("slider", [1.0, 0.0]).at(0.0, e),
-        Inertia::new(0.5, [0.0, 0.0], 0.01),
-    )?;
+    b.add_body("slider", "world", JointSpec::prismatic("slider", u).at(p0[0], p0[1]), slider)?;
     b.add_loop_joint(
         "wrist_pin",
         LoopJointType::Revolute,
@@ -163,6 +164,29 @@ pub fn slider_crank(r: Real, l: Real, e: Real) -> Result<Model> {
         Transform::translation([l, 0.0]),
     )?;
     b.build()
+}
+
+/// The closed form of [`slider_crank_on`] at crank angle `theta`: the position `s` of the rod's
+/// tip along the guide `p0 + s u` (unit `u`) at distance `l` from the crank tip, on the root
+/// with the slider ahead of the crank, and the rod's absolute angle. `None` if the rod cannot
+/// reach the guide.
+pub fn slider_crank_closed_form(
+    r: Real,
+    l: Real,
+    p0: [Real; 2],
+    u: [Real; 2],
+    theta: Real,
+) -> Option<(Real, Real)> {
+    let c = [r * theta.cos(), r * theta.sin()];
+    let e = [p0[0] - c[0], p0[1] - c[1]];
+    let (bq, cq) = (e[0] * u[0] + e[1] * u[1], e[0] * e[0] + e[1] * e[1] - l * l);
+    let disc = bq * bq - cq;
+    if disc < 0.0 {
+        return None;
+    }
+    let s = -bq + disc.sqrt();
+    let tip = [p0[0] + s * u[0], p0[1] + s * u[1]];
+    Some((s, (tip[1] - c[1]).atan2(tip[0] - c[0])))
 }
 
 /// A planar five-bar parallel robot: two motors `motor_left` (q0) at `(-s/2, 0)` and
