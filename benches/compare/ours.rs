@@ -232,6 +232,14 @@ fn time_all(mechs: &[(String, Model)], only: Option<&str>) {
                 }),
             );
         }
+        if want("crba_floor") {
+            // the arithmetic floor of CRBA on a short revolute chain (see `FloorChain`)
+            match model.nv() {
+                3 => time_floor::<3>(name, model, &st, &data),
+                6 => time_floor::<6>(name, model, &st, &data),
+                _ => {}
+            }
+        }
         if want("sincos") {
             // the floor: one sine-cosine pair per joint angle, with the engine's
             // `spatial::trig::sin_cos_slice` (what the algorithms call first) ...
@@ -388,6 +396,124 @@ fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
         }
     }
     black_box(&d.x_world);
+}
+
+/// The floor of CRBA's arithmetic on a chain of N revolute-z joints: H written straight from
+/// the joint angles with nothing but the operations the algorithm cannot avoid, all bounds
+/// known at compile time and every intermediate in local arrays (no `Data`, no joint types, no
+/// composites or axes kept, no checks of the input):
+///
+/// 1. the N sines and cosines (`sin_cos_slice`, as the engine calls it);
+/// 2. outward: the body rotations by composition, the joint positions `p_i` and the centres
+///    of mass `g_i` in world coordinates;
+/// 3. inward: the composite's first moment `h = sum m g` and rotational inertia about the
+///    world origin `J = sum (I_com + m |g|^2)` (its mass is a constant of the model), and
+///    `F_i = I^c_i S_i` with `S_i = (1, p_iy, -p_ix)`;
+/// 4. `H_rc = H_cr = S_r . F_c` for r <= c.
+///
+/// Applies to chains whose joint placements are pure translations (the benchmark chains and
+/// the triple pendulum); `time_floor` checks it against `crba` before timing it.
+struct FloorChain<const N: usize> {
+    t: [[f64; 2]; N],
+    m: [f64; N],
+    m_sub: [f64; N],
+    com: [[f64; 2]; N],
+    i_com: [f64; N],
+}
+
+impl<const N: usize> FloorChain<N> {
+    fn new(model: &Model) -> Option<Self> {
+        if model.nv() != N || !model.is_chain() {
+            return None;
+        }
+        let mut f = FloorChain {
+            t: [[0.0; 2]; N],
+            m: [0.0; N],
+            m_sub: [0.0; N],
+            com: [[0.0; 2]; N],
+            i_com: [0.0; N],
+        };
+        for k in 0..N {
+            let (x, b) = (model.x_tree[k + 1], model.inertia[k + 1]);
+            if x.c != 1.0
+                || x.s != 0.0
+                || model.armature[k + 1] != 0.0
+                || !model.joint_type[k + 1].is_revolute()
+            {
+                return None;
+            }
+            f.t[k] = x.r;
+            f.m[k] = b.m;
+            f.com[k] = [b.h[0] / b.m, b.h[1] / b.m];
+            f.i_com[k] = b.i_o - (b.h[0] * b.h[0] + b.h[1] * b.h[1]) / b.m;
+        }
+        for k in (0..N).rev() {
+            f.m_sub[k] = f.m[k] + if k + 1 < N { f.m_sub[k + 1] } else { 0.0 };
+        }
+        Some(f)
+    }
+
+    #[inline(never)]
+    fn crba(&self, q: &[f64; N], h: &mut [[f64; N]; N]) {
+        let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
+        trig::sin_cos_slice(q, &mut sq, &mut cq);
+        let (mut px, mut py, mut gx, mut gy) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
+        let (mut c, mut s, mut x, mut y) = (1.0, 0.0, 0.0, 0.0);
+        for i in 0..N {
+            let t = self.t[i];
+            x += c * t[0] - s * t[1];
+            y += s * t[0] + c * t[1];
+            (c, s) = (c * cq[i] - s * sq[i], s * cq[i] + c * sq[i]);
+            let g = self.com[i];
+            (px[i], py[i]) = (x, y);
+            (gx[i], gy[i]) = (x + c * g[0] - s * g[1], y + s * g[0] + c * g[1]);
+        }
+        let (mut fnn, mut fx, mut fy) = ([0.0; N], [0.0; N], [0.0; N]);
+        let (mut hx, mut hy, mut j) = (0.0, 0.0, 0.0);
+        for i in (0..N).rev() {
+            let m = self.m[i];
+            hx += m * gx[i];
+            hy += m * gy[i];
+            j += self.i_com[i] + m * (gx[i] * gx[i] + gy[i] * gy[i]);
+            let mc = self.m_sub[i];
+            fnn[i] = j - (hx * px[i] + hy * py[i]);
+            fx[i] = mc * py[i] - hy;
+            fy[i] = hx - mc * px[i];
+        }
+        for c in 0..N {
+            for r in 0..=c {
+                let v = fnn[c] + py[r] * fx[c] - px[r] * fy[c];
+                h[c][r] = v;
+                h[r][c] = v;
+            }
+        }
+    }
+}
+
+/// Times [`FloorChain`] as `crba_floor` after checking it against `crba` at the first state.
+fn time_floor<const N: usize>(name: &str, model: &Model, st: &States, data: &Data) {
+    let Some(floor) = FloorChain::<N>::new(model) else {
+        return;
+    };
+    let mut d = data.clone();
+    let q: Vec<[f64; N]> = st.q.iter().map(|q| q.as_slice().try_into().expect("N angles")).collect();
+    let mut h = [[0.0; N]; N];
+    floor.crba(&q[0], &mut h);
+    let want = crba(model, &mut d, &st.q[0]).expect("crba");
+    for c in 0..N {
+        for r in 0..N {
+            let err = (h[c][r] - want[(r, c)]).abs();
+            assert!(err <= 1e-13 * (1.0 + want[(r, c)].abs()), "crba_floor on {name} at ({r}, {c}): {err:e}");
+        }
+    }
+    report(
+        "crba_floor",
+        name,
+        measure(|k| {
+            floor.crba(black_box(&q[k]), &mut h);
+            black_box(&h);
+        }),
+    );
 }
 
 /// `sum(sin q_i + cos q_i)` with the given `sin_cos`.

@@ -123,6 +123,18 @@ def table(raw, memory, out_csv):
                 else ""
             )
         print(f"| {ALGO_NAMES[algo]} | " + " | ".join(cells) + " |")
+    # the floor of CRBA's arithmetic (ours only, where it applies), against Pinocchio's CRBA
+    cells, have = [], False
+    for m in mechs:
+        o, p = med.get(("ours", "crba_floor", m)), by.get(("crba", m))
+        if o and p:
+            f = statistics.median(o)
+            cells.append(f"{fmt_ns(f)} / {fmt_ns(p['pinocchio_ns'])} (**{f / p['pinocchio_ns']:.2f}**)")
+            have = True
+        else:
+            cells.append("")
+    if have:
+        print("| floor: CRBA's bare arithmetic (ours, `crba_floor`) / Pinocchio's CRBA | " + " | ".join(cells) + " |")
     print()
     print(f"(median over {rows[0]['rounds']} interleaved rounds of the per-round medians; CSV: {out_csv})")
 

@@ -19,11 +19,11 @@
 //! Cost: O(n d) for a tree of depth d (O(n^2) for a chain). [`crba_rows`] gives selected rows
 //! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
 
-use crate::algorithms::kinematics::poses;
+use crate::algorithms::kinematics::{poses, x_up_from};
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real, fma};
+use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma, trig};
 use nalgebra::DMatrix;
 
 /// Composite inertias `data.i_c` (body coordinates) for poses already computed.
@@ -43,10 +43,97 @@ pub(crate) fn composites(model: &Model, data: &mut Data) {
 /// inertias in world coordinates in `data.i_c_world` and `S^w_i`, `F_i` in `data.crba_s`,
 /// `data.crba_f`.
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
-    check_vec("q", q, model.nv())?;
-    poses(model, data, q);
-    crba_unchecked(model, data);
+    let n = model.nv();
+    check_vec("q", q, n)?;
+    if (1..SMALL_FUSED).contains(&n) && model.is_chain() {
+        FUSED[n - 1](model, data, q);
+    } else {
+        poses(model, data, q);
+        crba_unchecked(model, data);
+    }
     Ok(&data.h)
+}
+
+/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`]. Measured against the
+/// separate passes (interleaved, minimum of 5 medians, native build): 0.50 / 0.61 / 0.74 / 0.85
+/// of their time for N = 1 / 2 / 3 / 4, the same at N = 5 and 8 % more at N = 6.
+const SMALL_FUSED: usize = 5;
+
+/// One [`crba_chain_fixed`] instance per size below [`SMALL_FUSED`] (index N - 1).
+type FusedFn = fn(&Model, &mut Data, &[Real]);
+const FUSED: [FusedFn; SMALL_FUSED - 1] =
+    [crba_chain_fixed::<1>, crba_chain_fixed::<2>, crba_chain_fixed::<3>, crba_chain_fixed::<4>];
+
+/// The whole CRBA of a chain of N < [`SMALL_FUSED`] joints in one function on fixed-size
+/// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`],
+/// the same arithmetic in the same order, with every intermediate in local arrays and every
+/// bound known at compile time, and the same results written into `data` (sines and cosines,
+/// poses, world composites, axes and `F_i`, H).
+///
+/// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
+/// loop control) as on the arithmetic. A bare kernel of the same arithmetic that keeps nothing
+/// (benches/compare, `crba_floor`) takes 34 ns at N = 3; the separate passes took 47 ns, this
+/// takes 36 ns. Its twin is the test `fused_chain_matches_the_passes` below.
+#[inline(never)]
+fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) {
+    fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
+        v.get(1..).and_then(|v| v.first_chunk::<N>())
+    }
+    fn tail_mut<T, const N: usize>(v: &mut [T]) -> Option<&mut [T; N]> {
+        v.get_mut(1..).and_then(|v| v.first_chunk_mut::<N>())
+    }
+    let (Some(q), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
+        q.first_chunk::<N>(),
+        tail::<_, N>(&model.joint_type),
+        tail::<_, N>(&model.x_tree),
+        tail::<_, N>(&model.inertia),
+        tail::<_, N>(&model.armature),
+    ) else {
+        return;
+    };
+    let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
+    trig::sin_cos_slice(q, &mut sq, &mut cq);
+    let (Some(sin_q), Some(cos_q)) = (data.sin_q.first_chunk_mut::<N>(), data.cos_q.first_chunk_mut::<N>())
+    else {
+        return;
+    };
+    (*sin_q, *cos_q) = (sq, cq);
+    let mut xw = [Transform::IDENTITY; N];
+    let mut prev = data.x_world[0];
+    let (Some(x_up), Some(x_world)) = (tail_mut::<_, N>(&mut data.x_up), tail_mut::<_, N>(&mut data.x_world))
+    else {
+        return;
+    };
+    for i in 0..N {
+        let x = x_up_from(joint[i], q[i], sq[i], cq[i], &x_tree[i]);
+        prev = x.compose(&prev);
+        x_up[i] = x;
+        xw[i] = prev;
+    }
+    *x_world = xw;
+    let ([mut s0, mut s1, mut s2], [mut f0, mut f1, mut f2]) = ([[0.0; N]; 3], [[0.0; N]; 3]);
+    let mut icw = [Inertia::ZERO; N];
+    let mut acc = Inertia::ZERO;
+    for k in (0..N).rev() {
+        let x = &xw[k];
+        acc += inertia[k].transform_to_parent(x);
+        icw[k] = acc;
+        let s = joint[k].world_s(x);
+        let f = acc.mul_motion(&s);
+        (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
+        (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
+    }
+    if let Some(out) = tail_mut::<_, N>(&mut data.i_c_world) {
+        *out = icw;
+    }
+    data.i_c_world[0] = Inertia::ZERO;
+    for (dst, src) in data.crba_s.iter_mut().chain(data.crba_f.iter_mut()).zip([&s0, &s1, &s2, &f0, &f1, &f2])
+    {
+        if let Some(d) = dst.first_chunk_mut::<N>() {
+            *d = *src;
+        }
+    }
+    entries_fixed::<N>(data.h.as_mut_slice(), [&s0, &s1, &s2], [&f0, &f1, &f2], arm);
 }
 
 /// CRBA with poses already computed (see the module documentation).
@@ -324,6 +411,55 @@ pub(crate) fn row_unchecked(model: &Model, data: &mut Data, b: usize, out: &mut 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::model::{JointSpec, ModelBuilder};
+
+    /// A chain of `n` joints of every kind, on rotated placements and with armature.
+    fn mixed_chain(n: usize) -> Model {
+        let mut b = ModelBuilder::new();
+        let mut parent = "world".to_string();
+        for k in 0..n {
+            let name = format!("b{k}");
+            let joint = match k % 3 {
+                0 => JointSpec::revolute(&format!("j{k}")),
+                1 => JointSpec::prismatic(&format!("j{k}"), [0.6, 0.8]),
+                _ => JointSpec::revolute_cw(&format!("j{k}")),
+            };
+            let joint = joint.at_pose(0.2 + 0.1 * k as Real, -0.05 * k as Real, 0.3 * k as Real - 0.4);
+            let joint = JointSpec { armature: 0.01 * k as Real, ..joint };
+            let inertia = Inertia::new(1.0 + 0.3 * k as Real, [0.1, 0.02 * k as Real], 0.02);
+            b.add_body(&name, &parent, joint, inertia).expect("valid");
+            parent = name;
+        }
+        b.build().expect("valid chain")
+    }
+
+    /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses,
+    /// composites, axes and `F_i`, to the last bit or nearly (the arithmetic is the same).
+    #[test]
+    fn fused_chain_matches_the_passes() {
+        for n in 1..SMALL_FUSED {
+            let model = mixed_chain(n);
+            let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
+            for t in 0..20 {
+                let q: Vec<Real> = (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
+                crba(&model, &mut fused, &q).expect("crba");
+                poses(&model, &mut passes, &q);
+                crba_unchecked(&model, &mut passes);
+                let close = |a: Real, b: Real| (a - b).abs() <= 1e-15 * (1.0 + b.abs());
+                for (a, b) in fused.h.iter().zip(passes.h.iter()) {
+                    assert!(close(*a, *b), "n {n}: H {a} against {b}");
+                }
+                for i in 0..model.nb {
+                    assert_eq!(fused.x_up[i], passes.x_up[i], "n {n}: x_up[{i}]");
+                    assert_eq!(fused.x_world[i], passes.x_world[i], "n {n}: x_world[{i}]");
+                    assert_eq!(fused.i_c_world[i], passes.i_c_world[i], "n {n}: i_c_world[{i}]");
+                }
+                assert_eq!(fused.crba_s, passes.crba_s, "n {n}: axes");
+                assert_eq!(fused.crba_f, passes.crba_f, "n {n}: F");
+                assert_eq!((&fused.sin_q, &fused.cos_q), (&passes.sin_q, &passes.cos_q), "n {n}: sin, cos");
+            }
+        }
+    }
 
     /// The chain kernel against the definition `H_ij = S^w_min(i,j) . F_max(i,j)` (+ armature
     /// on the diagonal), for sizes around the vector widths.
