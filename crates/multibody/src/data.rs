@@ -53,7 +53,10 @@ pub struct Data {
     /// `I^c_i S_i` in world coordinates for CRBA, one array per component (`[n, fx, fy]`,
     /// index `i - 1`).
     pub crba_f: [Vec<Real>; 3],
-    /// Joint-space inertia matrix H (CRBA).
+    /// Joint-space inertia matrix H (CRBA). On a branched tree the entries between bodies on
+    /// different branches are zero from `Data::new`, and CRBA does not write them again (as
+    /// Pinocchio's CRBA does not rewrite its `Data::M`): read `h`, or change a copy of it, but
+    /// do not write into it (debug builds check this on every CRBA of a tree).
     pub h: DMatrix<Real>,
     /// Tree-sparse factor of H (LTDL, RBDA 6.5): D on the diagonal, L transposed above it.
     pub l: DMatrix<Real>,

@@ -200,8 +200,14 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     if chain {
         chain_entries(h, s0, s1, s2, f0, f1, f2, &model.armature[1..]);
     } else {
-        // entries between bodies on different branches are structurally zero
-        h.fill(0.0);
+        // entries between bodies on different branches are structurally zero: they are zero
+        // from `Data::new` and no algorithm writes them, so they are not written here (as
+        // Pinocchio's CRBA leaves `Data::M`'s). Zeroing them every call cost 10 % on the biped.
+        debug_assert!(
+            structural_zeros_kept(model, h),
+            "data.h has a nonzero entry between bodies on different branches: H's structural zeros \
+             are set by Data::new and not rewritten by crba, so write into a copy of data.h"
+        );
         for i in 1..nb {
             let c = i - 1;
             let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
@@ -216,6 +222,16 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
             }
         }
     }
+}
+
+/// Whether every entry of `h` between two bodies on different branches (neither an ancestor of
+/// the other) is zero (the debug check of [`crba_unchecked`] on trees).
+fn structural_zeros_kept(model: &Model, h: &[Real]) -> bool {
+    let n = model.nv();
+    (1..model.nb).all(|c| {
+        (1..model.nb)
+            .all(|r| h[(r - 1) + (c - 1) * n] == 0.0 || model.is_ancestor(r, c) || model.is_ancestor(c, r))
+    })
 }
 
 /// Below this many joints [`chain_entries`] takes the straight-line code of [`entries_fixed`]:
@@ -459,6 +475,24 @@ mod tests {
                 assert_eq!((&fused.sin_q, &fused.cos_q), (&passes.sin_q, &passes.cos_q), "n {n}: sin, cos");
             }
         }
+    }
+
+    /// H's structural zeros on a tree are left to `Data::new`: a caller's write into one of them
+    /// is caught by the debug check (and the same entries, left alone, stay zero through calls).
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "structural zeros")]
+    fn a_write_into_a_structural_zero_is_caught() {
+        let model = crate::models::sagittal_biped();
+        let mut data = Data::new(&model);
+        let n = model.nv();
+        let q: Vec<Real> = (0..n).map(|k| 0.1 * k as Real).collect();
+        crba(&model, &mut data, &q).expect("crba");
+        // the left and the right foot: on different branches
+        let (l, r) = (model.body_id("left_foot").unwrap(), model.body_id("right_foot").unwrap());
+        assert_eq!(data.h[(l - 1, r - 1)], 0.0);
+        data.h[(l - 1, r - 1)] = 1.0;
+        let _ = crba(&model, &mut data, &q);
     }
 
     /// The chain kernel against the definition `H_ij = S^w_min(i,j) . F_max(i,j)` (+ armature
