@@ -47,12 +47,13 @@ pub struct Data {
     pub cos_q: Vec<Real>,
     /// Composite rigid-body inertias in world coordinates (CRBA).
     pub i_c_world: Vec<Inertia>,
-    /// Joint axes `S_i` in world coordinates for CRBA, one array per component
-    /// (`[omega, vx, vy]`, index `i - 1`), so that the entries of H vectorise.
-    pub crba_s: [Vec<Real>; 3],
-    /// `I^c_i S_i` in world coordinates for CRBA, one array per component (`[n, fx, fy]`,
-    /// index `i - 1`).
-    pub crba_f: [Vec<Real>; 3],
+    /// CRBA's workspace on chains of 5 joints or more and on trees: the joint axes `S_i` in
+    /// world coordinates, one array per component (`[omega, vx, vy]`, index `i - 1`), so that
+    /// the entries of H vectorise. Not a result: the fused pass of short chains keeps them in
+    /// registers and does not write them.
+    pub(crate) crba_s: [Vec<Real>; 3],
+    /// CRBA's workspace with `crba_s`: `I^c_i S_i` in world coordinates (`[n, fx, fy]`).
+    pub(crate) crba_f: [Vec<Real>; 3],
     /// Joint-space inertia matrix H (CRBA). On a branched tree the entries between bodies on
     /// different branches are zero from `Data::new`, and CRBA does not write them again (as
     /// Pinocchio's CRBA does not rewrite its `Data::M`): read `h`, or change a copy of it, but

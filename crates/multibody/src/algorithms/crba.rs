@@ -14,7 +14,12 @@
 //!    For a serial chain (`parent(i) = i - 1`) the ancestors of i are 1..i-1 and the
 //!    descendants i+1..n, so column i of H is two contiguous loops over the arrays
 //!    (`S^w_j . F_i` above the diagonal, `S^w_i . F_k` below it) that vectorise, with no
-//!    mirroring pass; a branched tree walks the parent array.
+//!    mirroring pass; a branched tree walks the parent array and writes only the entries
+//!    between a body and its ancestors (the others are zero from `Data::new`).
+//!
+//! A chain of fewer than 5 joints runs the poses and all three steps in one function on
+//! fixed-size arrays (`crba_chain_fixed`), where the separate passes would spend as much on
+//! their set-up as on the arithmetic.
 //!
 //! Cost: O(n d) for a tree of depth d (O(n^2) for a chain). [`crba_rows`] gives selected rows
 //! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
@@ -39,9 +44,8 @@ pub(crate) fn composites(model: &Model, data: &mut Data) {
     }
 }
 
-/// `H(q)` into `data.h` (full symmetric matrix); also leaves the poses, the composite
-/// inertias in world coordinates in `data.i_c_world` and `S^w_i`, `F_i` in `data.crba_s`,
-/// `data.crba_f`.
+/// `H(q)` into `data.h` (full symmetric matrix); also leaves the poses (`x_up`, `x_world`) and
+/// the composite inertias in world coordinates (`data.i_c_world`).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
     check_vec("q", q, n)?;
@@ -68,12 +72,12 @@ const FUSED: [FusedFn; SMALL_FUSED - 1] =
 /// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`],
 /// the same arithmetic in the same order, with every intermediate in local arrays and every
 /// bound known at compile time, and the same results written into `data` (sines and cosines,
-/// poses, world composites, axes and `F_i`, H).
+/// poses, world composites, H; the axes and `F_i` stay in registers).
 ///
 /// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
 /// loop control) as on the arithmetic. A bare kernel of the same arithmetic that keeps nothing
 /// (benches/compare, `crba_floor`) takes 34 ns at N = 3; the separate passes took 47 ns, this
-/// takes 36 ns. Its twin is the test `fused_chain_matches_the_passes` below.
+/// takes 33-36 ns (36 when it also stored the axes and `F_i`). Its twin is the test `fused_chain_matches_the_passes` below.
 #[inline(never)]
 fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
@@ -127,12 +131,6 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
         *out = icw;
     }
     data.i_c_world[0] = Inertia::ZERO;
-    for (dst, src) in data.crba_s.iter_mut().chain(data.crba_f.iter_mut()).zip([&s0, &s1, &s2, &f0, &f1, &f2])
-    {
-        if let Some(d) = dst.first_chunk_mut::<N>() {
-            *d = *src;
-        }
-    }
     entries_fixed::<N>(data.h.as_mut_slice(), [&s0, &s1, &s2], [&f0, &f1, &f2], arm);
 }
 
@@ -450,7 +448,7 @@ mod tests {
     }
 
     /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses,
-    /// composites, axes and `F_i`, to the last bit or nearly (the arithmetic is the same).
+    /// composites, sines and cosines, to the last bit or nearly (the arithmetic is the same).
     #[test]
     fn fused_chain_matches_the_passes() {
         for n in 1..SMALL_FUSED {
@@ -470,8 +468,6 @@ mod tests {
                     assert_eq!(fused.x_world[i], passes.x_world[i], "n {n}: x_world[{i}]");
                     assert_eq!(fused.i_c_world[i], passes.i_c_world[i], "n {n}: i_c_world[{i}]");
                 }
-                assert_eq!(fused.crba_s, passes.crba_s, "n {n}: axes");
-                assert_eq!(fused.crba_f, passes.crba_f, "n {n}: F");
                 assert_eq!((&fused.sin_q, &fused.cos_q), (&passes.sin_q, &passes.cos_q), "n {n}: sin, cos");
             }
         }
