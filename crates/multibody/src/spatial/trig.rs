@@ -66,8 +66,10 @@ pub fn sin_cos(x: Real) -> (Real, Real) {
 
 /// `sin[i], cos[i] = sin_cos(x[i])` for every element of `x` (`sin` and `cos` at least as long
 /// as `x`; extra elements are left alone). The kernel runs branch-free over blocks of
-/// [`LANES`] angles, so that it vectorises, and over the remaining few one by one; then the rare argument outside |x| < 1e5, or a non-finite one, is redone by
-/// the library: the results are those of [`sin_cos`], element by element.
+/// [`LANES`] angles, so that it vectorises (the last block overlapping the one before when
+/// `LANES` does not divide the length; below `LANES` angles, one by one); then the rare
+/// argument outside |x| < 1e5, or a non-finite one, is redone by the library: the results
+/// are those of [`sin_cos`], element by element.
 #[inline]
 pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
     let n = x.len();
@@ -84,10 +86,25 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         sb.copy_from_slice(&st);
         cb.copy_from_slice(&ct);
     }
-    // the last 0..LANES - 1 angles one by one (a zero-padded block costs more than these)
-    for ((&xi, si), ci) in xs.remainder().iter().zip(ss.into_remainder()).zip(cs.into_remainder()) {
-        (*si, *ci) = kernel(xi);
-        all_small &= xi.abs() < LIMIT;
+    let rest = xs.remainder().len();
+    if rest > 0 && n >= LANES {
+        // the last few angles as one more block over the last LANES angles, overlapping the
+        // block before (those angles get the same values again): two scalar kernels cost more
+        // than one block, and a zero-padded copy would be a store and a wider reload
+        let (Some(xb), Some(sb), Some(cb)) =
+            (x.last_chunk::<LANES>(), sin.last_chunk_mut::<LANES>(), cos.last_chunk_mut::<LANES>())
+        else {
+            return;
+        };
+        let (st, ct, ok) = block(xb);
+        all_small &= ok;
+        (*sb, *cb) = (st, ct);
+    } else {
+        // fewer than LANES angles: one by one
+        for ((&xi, si), ci) in xs.remainder().iter().zip(ss.into_remainder()).zip(cs.into_remainder()) {
+            (*si, *ci) = kernel(xi);
+            all_small &= xi.abs() < LIMIT;
+        }
     }
     if !all_small {
         for ((&xi, si), ci) in x.iter().zip(sin.iter_mut()).zip(cos.iter_mut()) {
@@ -229,5 +246,24 @@ mod tests {
             assert!(c[i].to_bits() == c0.to_bits() || (c0.is_nan() && c[i].is_nan()), "cos at {i}");
         }
         assert_eq!(c[x.len()], 7.0, "elements past x are left alone");
+        // every length around the block width: the scalar tail below LANES angles, the
+        // overlapping last block above, and a fallback angle inside the overlap
+        for n in 1..3 * LANES {
+            let mut x: Vec<Real> = (0..n).map(|i| 0.7 * i as Real - 2.0).collect();
+            if n > LANES {
+                x[n - 2] = 4e5;
+            }
+            let (mut s, mut c) = (vec![9.0; n + 1], vec![9.0; n + 1]);
+            sin_cos_slice(&x, &mut s, &mut c);
+            for (i, &xi) in x.iter().enumerate() {
+                let (s0, c0) = sin_cos(xi);
+                assert_eq!(
+                    (s[i].to_bits(), c[i].to_bits()),
+                    (s0.to_bits(), c0.to_bits()),
+                    "n {n}, angle {i}"
+                );
+            }
+            assert_eq!((s[n], c[n]), (9.0, 9.0), "n {n}: elements past x are left alone");
+        }
     }
 }
