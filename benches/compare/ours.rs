@@ -453,17 +453,29 @@ impl<const N: usize> FloorChain<N> {
         Some(f)
     }
 
+    /// H into `h`. With `SUM_ANGLES` the body rotations come from the sines and cosines of the
+    /// summed joint angles (no chain of rotation products, another rounding of the angles)
+    /// instead of composing the joints' rotations.
     #[inline(never)]
-    fn crba(&self, q: &[f64; N], h: &mut [[f64; N]; N]) {
+    fn crba<const SUM_ANGLES: bool>(&self, q: &[f64; N], h: &mut [[f64; N]; N]) {
         let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
-        trig::sin_cos_slice(q, &mut sq, &mut cq);
+        if SUM_ANGLES {
+            let (mut sum, mut a) = ([0.0; N], 0.0);
+            for i in 0..N {
+                a += q[i];
+                sum[i] = a;
+            }
+            trig::sin_cos_slice(&sum, &mut sq, &mut cq);
+        } else {
+            trig::sin_cos_slice(q, &mut sq, &mut cq);
+        }
         let (mut px, mut py, mut gx, mut gy) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
         let (mut c, mut s, mut x, mut y) = (1.0, 0.0, 0.0, 0.0);
         for i in 0..N {
             let t = self.t[i];
             x += c * t[0] - s * t[1];
             y += s * t[0] + c * t[1];
-            (c, s) = (c * cq[i] - s * sq[i], s * cq[i] + c * sq[i]);
+            (c, s) = if SUM_ANGLES { (cq[i], sq[i]) } else { (c * cq[i] - s * sq[i], s * cq[i] + c * sq[i]) };
             let g = self.com[i];
             (px[i], py[i]) = (x, y);
             (gx[i], gy[i]) = (x + c * g[0] - s * g[1], y + s * g[0] + c * g[1]);
@@ -490,7 +502,9 @@ impl<const N: usize> FloorChain<N> {
     }
 }
 
-/// Times [`FloorChain`] as `crba_floor` after checking it against `crba` at the first state.
+/// Times [`FloorChain`] as `crba_floor` (rotations composed, as the engine does) and
+/// `crba_floor_sum` (from the summed angles) after checking both against `crba` at the first
+/// state.
 fn time_floor<const N: usize>(name: &str, model: &Model, st: &States, data: &Data) {
     let Some(floor) = FloorChain::<N>::new(model) else {
         return;
@@ -498,19 +512,32 @@ fn time_floor<const N: usize>(name: &str, model: &Model, st: &States, data: &Dat
     let mut d = data.clone();
     let q: Vec<[f64; N]> = st.q.iter().map(|q| q.as_slice().try_into().expect("N angles")).collect();
     let mut h = [[0.0; N]; N];
-    floor.crba(&q[0], &mut h);
-    let want = crba(model, &mut d, &st.q[0]).expect("crba");
-    for c in 0..N {
-        for r in 0..N {
-            let err = (h[c][r] - want[(r, c)]).abs();
-            assert!(err <= 1e-13 * (1.0 + want[(r, c)].abs()), "crba_floor on {name} at ({r}, {c}): {err:e}");
+    let want = crba(model, &mut d, &st.q[0]).expect("crba").clone();
+    let check = |h: &[[f64; N]; N], what: &str| {
+        for c in 0..N {
+            for r in 0..N {
+                let err = (h[c][r] - want[(r, c)]).abs();
+                assert!(err <= 1e-13 * (1.0 + want[(r, c)].abs()), "{what} on {name} at ({r}, {c}): {err:e}");
+            }
         }
-    }
+    };
+    floor.crba::<false>(&q[0], &mut h);
+    check(&h, "crba_floor");
     report(
         "crba_floor",
         name,
         measure(|k| {
-            floor.crba(black_box(&q[k]), &mut h);
+            floor.crba::<false>(black_box(&q[k]), &mut h);
+            black_box(&h);
+        }),
+    );
+    floor.crba::<true>(&q[0], &mut h);
+    check(&h, "crba_floor_sum");
+    report(
+        "crba_floor_sum",
+        name,
+        measure(|k| {
+            floor.crba::<true>(black_box(&q[k]), &mut h);
             black_box(&h);
         }),
     );

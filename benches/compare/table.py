@@ -124,17 +124,22 @@ def table(raw, memory, out_csv):
             )
         print(f"| {ALGO_NAMES[algo]} | " + " | ".join(cells) + " |")
     # the floor of CRBA's arithmetic (ours only, where it applies), against Pinocchio's CRBA
-    cells, have = [], False
-    for m in mechs:
-        o, p = med.get(("ours", "crba_floor", m)), by.get(("crba", m))
-        if o and p:
-            f = statistics.median(o)
-            cells.append(f"{fmt_ns(f)} / {fmt_ns(p['pinocchio_ns'])} (**{f / p['pinocchio_ns']:.2f}**)")
-            have = True
-        else:
-            cells.append("")
-    if have:
-        print("| floor: CRBA's bare arithmetic (ours, `crba_floor`) / Pinocchio's CRBA | " + " | ".join(cells) + " |")
+    floors = [
+        ("crba_floor", "floor: CRBA's bare arithmetic (ours, `crba_floor`) / Pinocchio's CRBA"),
+        ("crba_floor_sum", "floor, rotations from the summed angles (`crba_floor_sum`) / Pinocchio's CRBA"),
+    ]
+    for key, title in floors:
+        cells, have = [], False
+        for m in mechs:
+            o, p = med.get(("ours", key, m)), by.get(("crba", m))
+            if o and p:
+                f = statistics.median(o)
+                cells.append(f"{fmt_ns(f)} / {fmt_ns(p['pinocchio_ns'])} (**{f / p['pinocchio_ns']:.2f}**)")
+                have = True
+            else:
+                cells.append("")
+        if have:
+            print(f"| {title} | " + " | ".join(cells) + " |")
     print()
     print(f"(median over {rows[0]['rounds']} interleaved rounds of the per-round medians; CSV: {out_csv})")
 
