@@ -143,6 +143,23 @@ def table(raw, memory, out_csv):
     print()
     print(f"(median over {rows[0]['rounds']} interleaved rounds of the per-round medians; CSV: {out_csv})")
 
+    # the same cells from each library's fastest round: on a machine that switches between a
+    # fast and a slow state, the median of a column depends on how many of its rounds fell into
+    # the slow state; the minimum over rounds of the per-round medians is each library in the
+    # fast state, and the same statistic for both
+    print()
+    print("| fast state: min over rounds of the per-round medians | " + " | ".join(MECH_NAMES[m] for m in mechs) + " |")
+    print("|---|" + "---:|" * len(mechs))
+    for algo in ALGOS[:6]:
+        cells = []
+        for m in mechs:
+            o, p = med.get(("ours", algo, m)), med.get(("pinocchio", algo, m))
+            if o and p:
+                cells.append(f"{fmt_ns(min(o))} / {fmt_ns(min(p))} (**{min(o) / min(p):.2f}**)")
+            else:
+                cells.append("")
+        print(f"| {ALGO_NAMES[algo]} | " + " | ".join(cells) + " |")
+
     if memory:
         mem = {}
         for line in open(memory):

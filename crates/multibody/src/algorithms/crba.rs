@@ -206,17 +206,22 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
             "data.h has a nonzero entry between bodies on different branches: H's structural zeros \
              are set by Data::new and not rewritten by crba, so write into a copy of data.h"
         );
+        let (parent, armature) = (&model.parent[..nb], &model.armature[..nb]);
         for i in 1..nb {
             let c = i - 1;
             let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
-            h[c + c * n] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + model.armature[i];
-            let mut j = model.parent[i];
+            // column c (as long as the axes, so one bounds check serves both) and, before it,
+            // the columns of the ancestors, whose row c gets the same entries
+            let (before, rest) = h.split_at_mut(c * n);
+            let col = &mut rest[..n];
+            col[c] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + armature[i];
+            let mut j = parent[i];
             while j != 0 {
                 let r = j - 1;
                 let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
-                h[r + c * n] = v;
-                h[c + r * n] = v;
-                j = model.parent[j];
+                col[r] = v;
+                before[c + r * n] = v;
+                j = parent[j];
             }
         }
     }
