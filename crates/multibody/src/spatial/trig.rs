@@ -66,8 +66,9 @@ pub fn sin_cos(x: Real) -> (Real, Real) {
 
 /// `sin[i], cos[i] = sin_cos(x[i])` for every element of `x` (`sin` and `cos` at least as long
 /// as `x`; extra elements are left alone). The kernel runs branch-free over blocks of
-/// [`LANES`] angles, so that it vectorises (the last block overlapping the one before when
-/// `LANES` does not divide the length; below `LANES` angles, one by one); then the rare
+/// [`LANES`] angles, so that it vectorises (with AVX the last block overlapping the one before
+/// when `LANES` does not divide the length; without, and below `LANES` angles, the last few
+/// one by one); then the rare
 /// argument outside |x| < 1e5, or a non-finite one, is redone by the library: the results
 /// are those of [`sin_cos`], element by element.
 #[inline]
@@ -87,10 +88,12 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         cb.copy_from_slice(&ct);
     }
     let rest = xs.remainder().len();
-    if rest > 0 && n >= LANES {
-        // the last few angles as one more block over the last LANES angles, overlapping the
-        // block before (those angles get the same values again): two scalar kernels cost more
-        // than one block, and a zero-padded copy would be a store and a wider reload
+    if rest > 0 && n >= LANES && cfg!(target_feature = "avx") {
+        // with AVX (a block of LANES angles in one register) the last few angles as one more
+        // block over the last LANES angles, overlapping the block before (those angles get the
+        // same values again): cheaper than two or three scalar kernels, and a zero-padded copy
+        // would be a store and a wider reload. Without AVX a block is two 2-lane halves and
+        // the overlap measured 10-25 % slower than the scalar tail (portable build, N = 6)
         let (Some(xb), Some(sb), Some(cb)) =
             (x.last_chunk::<LANES>(), sin.last_chunk_mut::<LANES>(), cos.last_chunk_mut::<LANES>())
         else {
@@ -100,7 +103,7 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         all_small &= ok;
         (*sb, *cb) = (st, ct);
     } else {
-        // fewer than LANES angles: one by one
+        // fewer than LANES angles, or no AVX: one by one
         for ((&xi, si), ci) in xs.remainder().iter().zip(ss.into_remainder()).zip(cs.into_remainder()) {
             (*si, *ci) = kernel(xi);
             all_small &= xi.abs() < LIMIT;
