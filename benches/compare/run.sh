@@ -2,11 +2,11 @@
 # Side by side with Pinocchio: builds both harnesses, checks that they model the same
 # mechanisms, runs them interleaved and prints the table. See README.md beside this file.
 #
-#   benches/compare/run.sh            # 11 interleaved rounds (about 15 s of timing)
-#   ROUNDS=21 benches/compare/run.sh
+#   benches/compare/run.sh            # 31 interleaved rounds (about 45 s of timing)
+#   ROUNDS=51 benches/compare/run.sh
 #
 # Environment: VENV (default benches/compare/.venv), BUILD (default benches/compare/build),
-# OUT (default results/compare), PIN_VERSION (default 4.1.0), ROUNDS (default 11),
+# OUT (default results/compare), PIN_VERSION (default 4.1.0), ROUNDS (default 31),
 # CXX (default g++), PLOT=0 to skip the PNG, PYTHON (default python3, to create the venv).
 # Needs the network once (pip install of `pin` and `cmeel-eigen` into the venv).
 set -euo pipefail
@@ -17,7 +17,7 @@ VENV="${VENV:-$here/.venv}"
 BUILD="${BUILD:-$here/build}"
 OUT="${OUT:-$root/results/compare}"
 PIN_VERSION="${PIN_VERSION:-4.1.0}"
-ROUNDS="${ROUNDS:-11}"
+ROUNDS="${ROUNDS:-31}"
 CXX="${CXX:-g++}"
 PYTHON="${PYTHON:-python3}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
