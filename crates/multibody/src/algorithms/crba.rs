@@ -27,7 +27,7 @@
 use crate::algorithms::kinematics::{poses, x_up_from};
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
-use crate::model::Model;
+use crate::model::{JointType, Model};
 use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma, trig};
 use nalgebra::DMatrix;
 
@@ -119,11 +119,8 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
     let mut icw = [Inertia::ZERO; N];
     let mut acc = Inertia::ZERO;
     for k in (0..N).rev() {
-        let x = &xw[k];
-        acc += inertia[k].transform_to_parent(x);
+        let (s, f) = chain_inward_step(&mut acc, &inertia[k], joint[k], &xw[k]);
         icw[k] = acc;
-        let s = joint[k].world_s(x);
-        let f = acc.mul_motion(&s);
         (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
         (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
     }
@@ -132,6 +129,21 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
     }
     data.i_c_world[0] = Inertia::ZERO;
     entries_fixed::<N>(data.h.as_mut_slice(), [&s0, &s1, &s2], [&f0, &f1, &f2], arm);
+}
+
+/// One body of a chain's inward pass (steps 1 and 2 of the module documentation): the
+/// composite `acc` of the bodies below gains this body's inertia in world coordinates (`x` its
+/// world pose); returns the joint axis `S^w` and `F = I^c S^w`.
+#[inline(always)]
+fn chain_inward_step(
+    acc: &mut Inertia,
+    inertia: &Inertia,
+    joint: JointType,
+    x: &Transform,
+) -> (Motion, Force) {
+    *acc += inertia.transform_to_parent(x);
+    let s = joint.world_s(x);
+    (s, acc.mul_motion(&s))
 }
 
 /// CRBA with poses already computed (see the module documentation).
@@ -159,11 +171,8 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
         let (icw, x_world, inertia, joint) = (&mut icw[1..], &x_world[1..], &inertia[1..], &joint[1..]);
         let mut acc = Inertia::ZERO;
         for k in (0..n1).rev() {
-            let x = &x_world[k];
-            acc += inertia[k].transform_to_parent(x);
+            let (s, f) = chain_inward_step(&mut acc, &inertia[k], joint[k], &x_world[k]);
             icw[k] = acc;
-            let s = joint[k].world_s(x);
-            let f = acc.mul_motion(&s);
             (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
             (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
         }
