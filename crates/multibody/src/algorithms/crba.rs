@@ -76,8 +76,9 @@ const FUSED: [FusedFn; SMALL_FUSED - 1] =
 ///
 /// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
 /// loop control) as on the arithmetic. A bare kernel of the same arithmetic that keeps nothing
-/// (benches/compare, `crba_floor`) takes 34 ns at N = 3; the separate passes took 47 ns, this
-/// takes 33-36 ns (36 when it also stored the axes and `F_i`). Its twin is the test `fused_chain_matches_the_passes` below.
+/// (benches/compare, `crba_floor`) takes 30-34 ns at N = 3; the separate passes took 47 ns,
+/// this takes 31-36 ns (36 when it also stored the axes and `F_i`). Its twin is the test
+/// `fused_chain_matches_the_passes` below.
 #[inline(never)]
 fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {

@@ -68,9 +68,8 @@ pub fn sin_cos(x: Real) -> (Real, Real) {
 /// as `x`; extra elements are left alone). The kernel runs branch-free over blocks of
 /// [`LANES`] angles, so that it vectorises (with AVX the last block overlapping the one before
 /// when `LANES` does not divide the length; without, and below `LANES` angles, the last few
-/// one by one); then the rare
-/// argument outside |x| < 1e5, or a non-finite one, is redone by the library: the results
-/// are those of [`sin_cos`], element by element.
+/// one by one); then the rare argument outside |x| < 1e5, or a non-finite one, is redone by
+/// the library: the results are those of [`sin_cos`], element by element.
 #[inline]
 pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
     let n = x.len();
@@ -94,14 +93,13 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         // same values again): cheaper than two or three scalar kernels, and a zero-padded copy
         // would be a store and a wider reload. Without AVX a block is two 2-lane halves and
         // the overlap measured 10-25 % slower than the scalar tail (portable build, N = 6)
-        let (Some(xb), Some(sb), Some(cb)) =
+        if let (Some(xb), Some(sb), Some(cb)) =
             (x.last_chunk::<LANES>(), sin.last_chunk_mut::<LANES>(), cos.last_chunk_mut::<LANES>())
-        else {
-            return;
-        };
-        let (st, ct, ok) = block(xb);
-        all_small &= ok;
-        (*sb, *cb) = (st, ct);
+        {
+            let (st, ct, ok) = block(xb);
+            all_small &= ok;
+            (*sb, *cb) = (st, ct);
+        }
     } else {
         // fewer than LANES angles, or no AVX: one by one
         for ((&xi, si), ci) in xs.remainder().iter().zip(ss.into_remainder()).zip(cs.into_remainder()) {
