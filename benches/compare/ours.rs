@@ -511,33 +511,33 @@ fn time_floor<const N: usize>(name: &str, model: &Model, st: &States, data: &Dat
     };
     let mut d = data.clone();
     let q: Vec<[f64; N]> = st.q.iter().map(|q| q.as_slice().try_into().expect("N angles")).collect();
-    let mut h = [[0.0; N]; N];
     let want = crba(model, &mut d, &st.q[0]).expect("crba").clone();
-    let check = |h: &[[f64; N]; N], what: &str| {
-        for c in 0..N {
-            for r in 0..N {
-                let err = (h[c][r] - want[(r, c)]).abs();
-                assert!(err <= 1e-13 * (1.0 + want[(r, c)].abs()), "{what} on {name} at ({r}, {c}): {err:e}");
-            }
+    check_and_time_floor::<N, false>("crba_floor", name, &floor, &q, &want);
+    check_and_time_floor::<N, true>("crba_floor_sum", name, &floor, &q, &want);
+}
+
+/// One variant of [`FloorChain::crba`]: checked against `want` (H from `crba` at `q[0]`), then
+/// timed on the cycled states as `algo`.
+fn check_and_time_floor<const N: usize, const SUM_ANGLES: bool>(
+    algo: &str,
+    name: &str,
+    floor: &FloorChain<N>,
+    q: &[[f64; N]],
+    want: &nalgebra::DMatrix<f64>,
+) {
+    let mut h = [[0.0; N]; N];
+    floor.crba::<SUM_ANGLES>(&q[0], &mut h);
+    for c in 0..N {
+        for r in 0..N {
+            let err = (h[c][r] - want[(r, c)]).abs();
+            assert!(err <= 1e-13 * (1.0 + want[(r, c)].abs()), "{algo} on {name} at ({r}, {c}): {err:e}");
         }
-    };
-    floor.crba::<false>(&q[0], &mut h);
-    check(&h, "crba_floor");
+    }
     report(
-        "crba_floor",
+        algo,
         name,
         measure(|k| {
-            floor.crba::<false>(black_box(&q[k]), &mut h);
-            black_box(&h);
-        }),
-    );
-    floor.crba::<true>(&q[0], &mut h);
-    check(&h, "crba_floor_sum");
-    report(
-        "crba_floor_sum",
-        name,
-        measure(|k| {
-            floor.crba::<true>(black_box(&q[k]), &mut h);
+            floor.crba::<SUM_ANGLES>(black_box(&q[k]), &mut h);
             black_box(&h);
         }),
     );

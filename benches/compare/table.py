@@ -109,37 +109,42 @@ def table(raw, memory, out_csv):
     # algorithm x mechanism; a cell: ours / Pinocchio (their ratio)
     by = {(r["algo"], r["mech"]): r for r in rows}
     mechs = [m for m in MECHS if any((a, m) in by for a in ALGOS)]
-    print("| ours / Pinocchio (ratio) | " + " | ".join(MECH_NAMES[m] for m in mechs) + " |")
-    print("|---|" + "---:|" * len(mechs))
+
+    def cell(ours, pin, ratio):
+        return f"{fmt_ns(ours)} / {fmt_ns(pin)} (**{ratio:.2f}**)"
+
+    def print_table(title, table_rows):
+        print(f"| {title} | " + " | ".join(MECH_NAMES[m] for m in mechs) + " |")
+        print("|---|" + "---:|" * len(mechs))
+        for name, cells in table_rows:
+            print(f"| {name} | " + " | ".join(c or "" for c in cells) + " |")
+
+    table_rows = []
     for algo in ALGOS:
         if not any((algo, m) in by for m in mechs):
             continue
-        cells = []
-        for m in mechs:
-            r = by.get((algo, m))
-            cells.append(
-                f"{fmt_ns(r['ours_ns'])} / {fmt_ns(r['pinocchio_ns'])} (**{r['ratio_ours_over_pinocchio']:.2f}**)"
-                if r
-                else ""
-            )
-        print(f"| {ALGO_NAMES[algo]} | " + " | ".join(cells) + " |")
+        cells = [
+            cell(r["ours_ns"], r["pinocchio_ns"], r["ratio_ours_over_pinocchio"]) if (r := by.get((algo, m))) else None
+            for m in mechs
+        ]
+        table_rows.append((ALGO_NAMES[algo], cells))
     # the floor of CRBA's arithmetic (ours only, where it applies), against Pinocchio's CRBA
     floors = [
         ("crba_floor", "floor: CRBA's bare arithmetic (ours, `crba_floor`) / Pinocchio's CRBA"),
         ("crba_floor_sum", "floor, rotations from the summed angles (`crba_floor_sum`) / Pinocchio's CRBA"),
     ]
     for key, title in floors:
-        cells, have = [], False
+        cells = []
         for m in mechs:
             o, p = med.get(("ours", key, m)), by.get(("crba", m))
             if o and p:
                 f = statistics.median(o)
-                cells.append(f"{fmt_ns(f)} / {fmt_ns(p['pinocchio_ns'])} (**{f / p['pinocchio_ns']:.2f}**)")
-                have = True
+                cells.append(cell(f, p["pinocchio_ns"], f / p["pinocchio_ns"]))
             else:
-                cells.append("")
-        if have:
-            print(f"| {title} | " + " | ".join(cells) + " |")
+                cells.append(None)
+        if any(cells):
+            table_rows.append((title, cells))
+    print_table("ours / Pinocchio (ratio)", table_rows)
     print()
     print(f"(median over {rows[0]['rounds']} interleaved rounds of the per-round medians; CSV: {out_csv})")
 
@@ -148,17 +153,14 @@ def table(raw, memory, out_csv):
     # the slow state; the minimum over rounds of the per-round medians is each library in the
     # fast state, and the same statistic for both
     print()
-    print("| fast state: min over rounds of the per-round medians | " + " | ".join(MECH_NAMES[m] for m in mechs) + " |")
-    print("|---|" + "---:|" * len(mechs))
+    fast_rows = []
     for algo in ALGOS[:6]:
         cells = []
         for m in mechs:
             o, p = med.get(("ours", algo, m)), med.get(("pinocchio", algo, m))
-            if o and p:
-                cells.append(f"{fmt_ns(min(o))} / {fmt_ns(min(p))} (**{min(o) / min(p):.2f}**)")
-            else:
-                cells.append("")
-        print(f"| {ALGO_NAMES[algo]} | " + " | ".join(cells) + " |")
+            cells.append(cell(min(o), min(p), min(o) / min(p)) if o and p else None)
+        fast_rows.append((ALGO_NAMES[algo], cells))
+    print_table("fast state: min over rounds of the per-round medians", fast_rows)
 
     if memory:
         mem = {}

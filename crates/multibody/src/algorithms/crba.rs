@@ -411,7 +411,7 @@ pub(crate) fn world_axes(model: &Model, data: &mut Data) {
     for i in 1..model.nb {
         let jt = model.joint_type[i];
         let x = data.x_world[i];
-        data.s_world[i] = x.inv_apply_motion(&jt.s());
+        data.s_world[i] = jt.world_s(&x);
         data.f_world[i] = x.inv_apply_force(&jt.inertia_s(&data.i_c[i]));
     }
 }

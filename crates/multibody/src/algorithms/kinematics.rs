@@ -161,7 +161,7 @@ pub fn body_point_jacobian(model: &Model, data: &Data, body: usize, p: [Real; 2]
     let mut j = body;
     while j != 0 {
         // joint axis in world coordinates, as a motion vector about the world origin
-        let s = data.x_world[j].inv_apply_motion(&model.joint_type[j].s());
+        let s = model.joint_type[j].world_s(&data.x_world[j]);
         out[(0, j - 1)] = s.w;
         out[(1, j - 1)] = s.vx - s.w * pw[1];
         out[(2, j - 1)] = s.vy + s.w * pw[0];

@@ -63,7 +63,7 @@ pub fn evaluate_constraints(model: &Model, ld: &mut LoopData, q: &[Real], qd: &[
 pub(crate) fn positions_unchecked(model: &Model, ld: &mut LoopData, q: &[Real]) -> Real {
     let tree = &ld.tree;
     for j in 1..model.nb {
-        ld.s_world[j] = tree.x_world[j].inv_apply_motion(&model.joint_type[j].s());
+        ld.s_world[j] = model.joint_type[j].world_s(&tree.x_world[j]);
     }
     ld.k_mat.fill(0.0);
     ld.act_rows.fill(0.0);
