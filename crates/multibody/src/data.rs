@@ -41,10 +41,11 @@ pub struct Data {
     pub f_world: Vec<Force>,
     /// Subtree-membership flags (row extraction).
     pub in_subtree: Vec<bool>,
-    /// `sin q_j` of every joint variable (index `j = i - 1`), from the poses.
-    pub sin_q: Vec<Real>,
-    /// `cos q_j` of every joint variable (index `j = i - 1`), from the poses.
-    pub cos_q: Vec<Real>,
+    /// Workspace of the poses: `sin q_j` of every joint variable (index `j = i - 1`). Not a
+    /// result (`crba` of a short chain takes its rotations without it).
+    pub(crate) sin_q: Vec<Real>,
+    /// Workspace of the poses: `cos q_j`, as `sin_q`.
+    pub(crate) cos_q: Vec<Real>,
     /// Composite rigid-body inertias in world coordinates (CRBA).
     pub i_c_world: Vec<Inertia>,
     /// CRBA's workspace on chains of 5 joints or more and on trees: the joint axes `S_i` in

@@ -19,7 +19,9 @@
 //!
 //! A chain of fewer than 5 joints runs the poses and all three steps in one function on
 //! fixed-size arrays (`crba_chain_fixed`), where the separate passes would spend as much on
-//! their set-up as on the arithmetic.
+//! their set-up as on the arithmetic; when its joints are all revolute on unrotated placements
+//! it takes each body's angle as the sum of the joint angles, with the axes and `F_i` written
+//! out for revolute joints (`revolute_chain_fixed`).
 //!
 //! Cost: O(n d) for a tree of depth d (O(n^2) for a chain). [`crba_rows`] gives selected rows
 //! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
@@ -48,13 +50,15 @@ pub(crate) fn composites(model: &Model, data: &mut Data) {
 /// the composite inertias in world coordinates (`data.i_c_world`).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
-    check_vec("q", q, n)?;
-    if (1..SMALL_FUSED).contains(&n) && model.is_chain() {
-        FUSED[n - 1](model, data, q);
-    } else {
-        poses(model, data, q);
-        crba_unchecked(model, data);
+    // a short chain with a finite q of the right length: the fused pass, which checks those
+    // itself on its fixed-size arrays (the general checks cost it 10 %); anything else, bad
+    // input included, goes on to them
+    if (1..SMALL_FUSED).contains(&n) && FUSED[n - 1](model, data, q) {
+        return Ok(&data.h);
     }
+    check_vec("q", q, n)?;
+    poses(model, data, q);
+    crba_unchecked(model, data);
     Ok(&data.h)
 }
 
@@ -64,51 +68,75 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
 const SMALL_FUSED: usize = 5;
 
 /// One [`crba_chain_fixed`] instance per size below [`SMALL_FUSED`] (index N - 1).
-type FusedFn = fn(&Model, &mut Data, &[Real]);
+type FusedFn = fn(&Model, &mut Data, &[Real]) -> bool;
 const FUSED: [FusedFn; SMALL_FUSED - 1] =
     [crba_chain_fixed::<1>, crba_chain_fixed::<2>, crba_chain_fixed::<3>, crba_chain_fixed::<4>];
 
 /// The whole CRBA of a chain of N < [`SMALL_FUSED`] joints in one function on fixed-size
-/// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`],
-/// the same arithmetic in the same order, with every intermediate in local arrays and every
-/// bound known at compile time, and the same results written into `data` (sines and cosines,
-/// poses, world composites, H; the axes and `F_i` stay in registers).
+/// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`], with
+/// every intermediate in local arrays and every bound known at compile time, and the same
+/// results written into `data` (poses, world composites, H; the axes and `F_i` stay in
+/// registers). A chain whose joints are all revolute on placements without rotation (the
+/// usual planar linkage) takes [`revolute_chain_fixed`]; any other the same arithmetic as the
+/// passes, in the same order.
+///
+/// It also makes the checks of `crba` on its arrays: `false` (and nothing written) when the
+/// model is not a chain, `q` has not N entries or an angle is not finite, for the general path
+/// to take (and report) it.
 ///
 /// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
-/// loop control) as on the arithmetic. A bare kernel of the same arithmetic that keeps nothing
-/// (benches/compare, `crba_floor`) takes 30-34 ns at N = 3; the separate passes took 47 ns,
-/// this takes 31-36 ns (36 when it also stored the axes and `F_i`). Its twin is the test
-/// `fused_chain_matches_the_passes` below.
+/// loop control) as on the arithmetic, and the general checks (the length and finiteness of
+/// `q`, whether the model is a chain) cost 10 % of a 3-joint CRBA. Measured at N = 3 (native
+/// build, interleaved): the separate passes 47 ns, this with the general checks in front
+/// 34.5 ns, with the summed angles and its own checks 30.6 ns. Its twins are the tests
+/// `fused_chain_matches_the_passes` and `fused_chain_refuses_what_the_passes_refuse` below.
 #[inline(never)]
-fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) {
+fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
         v.get(1..).and_then(|v| v.first_chunk::<N>())
     }
     fn tail_mut<T, const N: usize>(v: &mut [T]) -> Option<&mut [T; N]> {
         v.get_mut(1..).and_then(|v| v.first_chunk_mut::<N>())
     }
-    let (Some(q), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
-        q.first_chunk::<N>(),
+    let (Ok(q), Some(parent), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
+        <&[Real; N]>::try_from(q),
+        tail::<_, N>(&model.parent),
         tail::<_, N>(&model.joint_type),
         tail::<_, N>(&model.x_tree),
         tail::<_, N>(&model.inertia),
         tail::<_, N>(&model.armature),
     ) else {
-        return;
+        return false;
     };
-    let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
-    trig::sin_cos_slice(q, &mut sq, &mut cq);
-    let (Some(sin_q), Some(cos_q)) = (data.sin_q.first_chunk_mut::<N>(), data.cos_q.first_chunk_mut::<N>())
-    else {
-        return;
-    };
-    (*sin_q, *cos_q) = (sq, cq);
-    let mut xw = [Transform::IDENTITY; N];
-    let mut prev = data.x_world[0];
+    // a chain: body i + 1 on body i
+    if !(0..N).fold(true, |ok, i| ok & (parent[i] == i)) {
+        return false;
+    }
+    debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
     let (Some(x_up), Some(x_world)) = (tail_mut::<_, N>(&mut data.x_up), tail_mut::<_, N>(&mut data.x_world))
     else {
-        return;
+        return false;
     };
+    if let Some(sign) = revolute_signs(joint, x_tree) {
+        return revolute_chain_fixed(
+            sign,
+            q,
+            x_tree,
+            inertia,
+            arm,
+            x_up,
+            x_world,
+            &mut data.i_c_world,
+            &mut data.h,
+        );
+    }
+    if !q.iter().all(|x| x.is_finite()) {
+        return false;
+    }
+    let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
+    trig::sin_cos_slice(q, &mut sq, &mut cq);
+    let mut xw = [Transform::IDENTITY; N];
+    let mut prev = Transform::IDENTITY;
     for i in 0..N {
         let x = x_up_from(joint[i], q[i], sq[i], cq[i], &x_tree[i]);
         prev = x.compose(&prev);
@@ -130,6 +158,113 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
     }
     data.i_c_world[0] = Inertia::ZERO;
     entries_fixed::<N>(data.h.as_mut_slice(), [&s0, &s1, &s2], [&f0, &f1, &f2], arm);
+    true
+}
+
+/// [`crba_chain_fixed`] when every joint is revolute on a placement without rotation: the
+/// same results (to rounding) by arithmetic written for that case.
+///
+/// 1. Body i's angle is the sum of the joint angles up to i (signed by the joints' senses),
+///    so the rotations come from one block of sines and cosines of those sums, and no body
+///    waits for the product of its parent's rotation;
+/// 2. with the axis through the body origin `p`, `S^w = sigma [1, p_y, -p_x]`, so
+///    `F = I^c S^w` is four multiply-adds on the composite (mass, first moment, inertia about
+///    the world origin), and `H_rc = S^w_r . F_c` two: computed with every sigma = 1 (the
+///    matrix of the same chain with counterclockwise joints), then rows and columns of
+///    clockwise joints negated, `H = D H+ D` with `D = diag(sigma)`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn revolute_chain_fixed<const N: usize>(
+    sign: [Real; N],
+    q: &[Real; N],
+    x_tree: &[Transform; N],
+    inertia: &[Inertia; N],
+    arm: &[Real; N],
+    x_up: &mut [Transform; N],
+    x_world: &mut [Transform; N],
+    i_c_world: &mut [Inertia],
+    h: &mut DMatrix<Real>,
+) -> bool {
+    let (mut theta, mut a) = ([0.0; N], 0.0);
+    for i in 0..N {
+        a += sign[i] * q[i];
+        theta[i] = a;
+    }
+    // an angle out of the kernel's range (or not finite: a non-finite q_i makes theta_i so):
+    // nothing written, the general path takes it
+    let Some((sw, cw)) = trig::sin_cos_in_range(&theta) else {
+        return false;
+    };
+    let mut xw = [Transform::IDENTITY; N];
+    let mut prev = Transform::IDENTITY;
+    for i in 0..N {
+        // the parent's origin added last: each body waits for one addition on its parent
+        let t = prev.inv_rotate(x_tree[i].r);
+        let x = Transform { c: cw[i], s: sw[i], r: [prev.r[0] + t[0], prev.r[1] + t[1]] };
+        // the joint's own rotation (by theta_i - theta_(i-1)) from the two bodies'
+        x_up[i] = Transform {
+            c: fma(x.c, prev.c, x.s * prev.s),
+            s: fma(x.s, prev.c, -(x.c * prev.s)),
+            r: x_tree[i].r,
+        };
+        xw[i] = x;
+        prev = x;
+    }
+    *x_world = xw;
+    let (mut px, mut py) = ([0.0; N], [0.0; N]);
+    let (mut f0, mut f1, mut f2) = ([0.0; N], [0.0; N], [0.0; N]);
+    let mut icw = [Inertia::ZERO; N];
+    let mut acc = Inertia::ZERO;
+    for k in (0..N).rev() {
+        acc += inertia[k].transform_to_parent(&xw[k]);
+        icw[k] = acc;
+        let [x, y] = xw[k].r;
+        (px[k], py[k]) = (x, y);
+        // F+ = I^c [1, y, -x]
+        f0[k] = fma(-acc.h[0], x, fma(-acc.h[1], y, acc.i_o));
+        f1[k] = fma(acc.m, y, -acc.h[1]);
+        f2[k] = fma(-acc.m, x, acc.h[0]);
+    }
+    if let Some((first, rest)) = i_c_world.split_first_mut()
+        && let Some(out) = rest.first_chunk_mut::<N>()
+    {
+        (*first, *out) = (Inertia::ZERO, icw);
+    }
+    let Some(h) = h.as_mut_slice().as_chunks_mut::<N>().0.first_chunk_mut::<N>() else {
+        return false;
+    };
+    let clockwise = sign.iter().any(|&s| s < 0.0);
+    for c in 0..N {
+        for r in 0..c {
+            let mut v = fma(py[r], f1[c], fma(-px[r], f2[c], f0[c]));
+            if clockwise {
+                v *= sign[r] * sign[c];
+            }
+            h[c][r] = v;
+            h[r][c] = v;
+        }
+        h[c][c] = fma(py[c], f1[c], fma(-px[c], f2[c], f0[c])) + arm[c];
+    }
+    true
+}
+
+/// The sign of each joint (+1 about z, -1 about -z) when every joint of the chain is revolute
+/// on a placement without rotation (what [`crba_chain_fixed`] needs to take each body's angle
+/// as the sum of the joint angles); `None` otherwise.
+#[inline(always)]
+fn revolute_signs<const N: usize>(joint: &[JointType; N], x_tree: &[Transform; N]) -> Option<[Real; N]> {
+    let mut sign = [0.0; N];
+    for i in 0..N {
+        sign[i] = match joint[i] {
+            JointType::Revolute => 1.0,
+            JointType::RevoluteCw => -1.0,
+            JointType::Prismatic { .. } => return None,
+        };
+        if x_tree[i].c != 1.0 || x_tree[i].s != 0.0 {
+            return None;
+        }
+    }
+    Some(sign)
 }
 
 /// One body of a chain's inward pass (steps 1 and 2 of the module documentation): the
@@ -462,28 +597,118 @@ mod tests {
         b.build().expect("valid chain")
     }
 
-    /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses,
-    /// composites, sines and cosines, to the last bit or nearly (the arithmetic is the same).
+    /// A chain of `n` revolute joints of both senses on placements without rotation, with
+    /// armature: the chains whose bodies' angles [`crba_chain_fixed`] takes as sums.
+    fn revolute_chain(n: usize) -> Model {
+        let mut b = ModelBuilder::new();
+        let mut parent = "world".to_string();
+        for k in 0..n {
+            let name = format!("b{k}");
+            let joint = if k % 2 == 0 {
+                JointSpec::revolute(&format!("j{k}"))
+            } else {
+                JointSpec::revolute_cw(&format!("j{k}"))
+            };
+            let joint = joint.at(0.3 + 0.1 * k as Real, 0.05 * k as Real - 0.02);
+            let joint = JointSpec { armature: 0.01 * k as Real, ..joint };
+            let inertia = Inertia::new(1.0 + 0.3 * k as Real, [0.1, 0.02 * k as Real], 0.02);
+            b.add_body(&name, &parent, joint, inertia).expect("valid");
+            parent = name;
+        }
+        b.build().expect("valid chain")
+    }
+
+    /// Whether [`crba_chain_fixed`] takes the summed angles on this chain of N joints.
+    fn takes_sums<const N: usize>(model: &Model) -> bool {
+        let joint = model.joint_type[1..].first_chunk::<N>().expect("N joints");
+        let x_tree = model.x_tree[1..].first_chunk::<N>().expect("N joints");
+        revolute_signs(joint, x_tree).is_some()
+    }
+
+    /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses
+    /// and composites. With a prismatic joint or a rotated placement (`mixed_chain`) it is the
+    /// same arithmetic, so to the last bit for the poses; on a revolute chain the bodies'
+    /// rotations come from the summed angles, one more rounding of the angle, so to 1e-15.
     #[test]
     fn fused_chain_matches_the_passes() {
+        let mut worst_h: Real = 0.0;
         for n in 1..SMALL_FUSED {
-            let model = mixed_chain(n);
-            let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
-            for t in 0..20 {
-                let q: Vec<Real> = (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
-                crba(&model, &mut fused, &q).expect("crba");
-                poses(&model, &mut passes, &q);
-                crba_unchecked(&model, &mut passes);
-                let close = |a: Real, b: Real| (a - b).abs() <= 1e-15 * (1.0 + b.abs());
-                for (a, b) in fused.h.iter().zip(passes.h.iter()) {
-                    assert!(close(*a, *b), "n {n}: H {a} against {b}");
+            for (model, summed) in [(mixed_chain(n), false), (revolute_chain(n), true)] {
+                let takes_sums = [takes_sums::<1>, takes_sums::<2>, takes_sums::<3>, takes_sums::<4>];
+                assert_eq!(takes_sums[n - 1](&model), summed, "n {n}: which poses");
+                let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
+                for t in 0..20 {
+                    let q: Vec<Real> =
+                        (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
+                    crba(&model, &mut fused, &q).expect("crba");
+                    poses(&model, &mut passes, &q);
+                    crba_unchecked(&model, &mut passes);
+                    // the poses and composites: the same bits, or within 1e-15; H: within a few
+                    // roundings of its largest entry (its small entries are differences)
+                    let tol: Real = if summed { 1e-15 } else { 0.0 };
+                    let same = |a: Real, b: Real| (a - b).abs() <= tol * (1.0 + b.abs());
+                    let h_max = passes.h.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
+                    for (a, b) in fused.h.iter().zip(passes.h.iter()) {
+                        worst_h = worst_h.max((a - b).abs() / h_max);
+                        assert!((a - b).abs() <= 8.0 * Real::EPSILON * h_max, "n {n}: H {a} against {b}");
+                    }
+                    for i in 0..model.nb {
+                        let (xa, xb) = (fused.x_up[i], passes.x_up[i]);
+                        let (wa, wb) = (fused.x_world[i], passes.x_world[i]);
+                        let (ia, ib) = (fused.i_c_world[i], passes.i_c_world[i]);
+                        for (a, b) in [
+                            (xa.c, xb.c),
+                            (xa.s, xb.s),
+                            (xa.r[0], xb.r[0]),
+                            (xa.r[1], xb.r[1]),
+                            (wa.c, wb.c),
+                            (wa.s, wb.s),
+                            (wa.r[0], wb.r[0]),
+                            (wa.r[1], wb.r[1]),
+                            (ia.m, ib.m),
+                            (ia.h[0], ib.h[0]),
+                            (ia.h[1], ib.h[1]),
+                            (ia.i_o, ib.i_o),
+                        ] {
+                            assert!(same(a, b), "n {n}, body {i}: {a} against {b} (summed {summed})");
+                        }
+                    }
                 }
-                for i in 0..model.nb {
-                    assert_eq!(fused.x_up[i], passes.x_up[i], "n {n}: x_up[{i}]");
-                    assert_eq!(fused.x_world[i], passes.x_world[i], "n {n}: x_world[{i}]");
-                    assert_eq!(fused.i_c_world[i], passes.i_c_world[i], "n {n}: i_c_world[{i}]");
+            }
+        }
+        eprintln!("fused CRBA against the passes: H within {worst_h:.1e} of its largest entry");
+    }
+
+    /// Bad input to the fused pass is the general path's: a wrong length or a non-finite angle
+    /// anywhere is a typed error naming it; an angle beyond the sine kernel's range is no
+    /// error, and gives the separate passes' H.
+    #[test]
+    fn fused_chain_refuses_what_the_passes_refuse() {
+        for n in 1..SMALL_FUSED {
+            for model in [mixed_chain(n), revolute_chain(n)] {
+                let mut data = Data::new(&model);
+                let q: Vec<Real> = (0..n).map(|k| 0.3 * k as Real - 0.5).collect();
+                let short = &q[..n - 1];
+                assert!(matches!(crba(&model, &mut data, short), Err(Error::SizeMismatch { what: "q", .. })));
+                for k in 0..n {
+                    for bad in [Real::NAN, Real::INFINITY, -Real::INFINITY] {
+                        let mut q = q.clone();
+                        q[k] = bad;
+                        let e = crba(&model, &mut data, &q).unwrap_err();
+                        let at = format!("index {k}");
+                        assert!(
+                            matches!(&e, Error::NonFinite { what: "q", location } if *location == at),
+                            "n {n}: {e}"
+                        );
+                    }
+                    let mut q = q.clone();
+                    q[k] = 3e5 + 0.25;
+                    let h = crba(&model, &mut data, &q).expect("a large angle").clone();
+                    let mut passes = Data::new(&model);
+                    poses(&model, &mut passes, &q);
+                    crba_unchecked(&model, &mut passes);
+                    assert!((h - &passes.h).amax() <= 1e-12, "n {n}: the large angle at {k}");
                 }
-                assert_eq!((&fused.sin_q, &fused.cos_q), (&passes.sin_q, &passes.cos_q), "n {n}: sin, cos");
             }
         }
     }

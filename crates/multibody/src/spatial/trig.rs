@@ -7,11 +7,14 @@
 //! below 1e5 (its twin test compares the two on a dense grid and reports the largest error in
 //! ulps); beyond that, or for non-finite input, it defers to the library. [`sin_cos_slice`]
 //! runs the same kernel over all joint angles at once: without a branch or a table look-up in
-//! its loop the compiler vectorises it (4 or 8 angles per instruction with AVX2 / AVX-512),
-//! which is what the algorithms call before their passes.
+//! its loop the compiler vectorises it (4 angles per block), which is what the algorithms call
+//! before their passes. [`sin_cos_in_range`] does the same for a fixed number of angles held
+//! in registers, with a last block padded with zeros written on `wide`'s vectors (which the
+//! compiler would otherwise split into narrower copies of the kernel).
 //!
 //! 1. `k = round(x 2/pi)`, `r = x - k pi/2` with pi/2 split in three parts (Cody and Waite), so
 //!    that `k * PIO2_1` and `k * PIO2_2` are exact for |k| < 2^20 and r keeps full precision;
+//!    with fused multiply-adds, two parts (the first product is exact inside the fused step);
 //! 2. `sin r = r + r^3 P(r^2)` and `cos r = 1 - r^2/2 + r^4 Q(r^2)` on |r| <= pi/4 from the
 //!    Taylor series truncated after r^17 and r^18 (remainders below 1e-19); the tails P, Q by
 //!    Estrin's scheme to shorten the dependency chain, added last to the exact leading terms
@@ -20,12 +23,16 @@
 //!    by the bits of k (integer operations on the bit patterns, no branch and no table).
 
 use super::{Real, fma};
+use wide::{f64x4, u64x4};
 
 const FRAC_2_PI: Real = std::f64::consts::FRAC_2_PI;
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3: the first two with their low 33 bits zero.
 const PIO2_1: Real = 1.570_796_326_734_125_6;
 const PIO2_2: Real = 6.077_100_506_303_966e-11;
 const PIO2_3: Real = 2.022_266_248_795_950_6e-21;
+// pi/2 = PIO2_HI + PIO2_LO to about 1e-33: the double nearest pi/2 and the remainder.
+const PIO2_HI: Real = std::f64::consts::FRAC_PI_2;
+const PIO2_LO: Real = 6.123_233_995_736_766e-17;
 
 // sin r / r = sum (-1)^n z^n / (2n+1)!,  cos r = sum (-1)^n z^n / (2n)!,  z = r^2
 const S: [Real; 9] = [
@@ -116,6 +123,28 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
     }
 }
 
+/// `(sin x_i, cos x_i)` for a fixed number of angles, returned by value, when every angle is
+/// in the kernel's range (|x| < 1e5, so finite); `None` otherwise, for the caller to take
+/// another way (the check is the kernel's own, so it costs nothing more). The angles go in
+/// blocks of [`LANES`], the last padded with zeros: for a caller whose angles are still in
+/// registers (sums it has just formed, say) three angles cost one block, where
+/// [`sin_cos_slice`] takes them one by one.
+#[inline(always)]
+pub fn sin_cos_in_range<const N: usize>(x: &[Real; N]) -> Option<([Real; N], [Real; N])> {
+    let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
+    let mut ok = true;
+    for start in (0..N).step_by(LANES) {
+        let m = LANES.min(N - start);
+        let mut xt = [0.0; LANES];
+        xt[..m].copy_from_slice(&x[start..start + m]);
+        let (st, ct, in_range) = if m == LANES { block(&xt) } else { padded_block(&xt) };
+        ok &= in_range;
+        sin[start..start + m].copy_from_slice(&st[..m]);
+        cos[start..start + m].copy_from_slice(&ct[..m]);
+    }
+    ok.then_some((sin, cos))
+}
+
 /// Angles per block of [`sin_cos_slice`]: one AVX2 register (with AVX-512 the compiler would
 /// otherwise choose 8 lanes, and every mechanism below 8 joints would run scalar).
 pub const LANES: usize = 4;
@@ -134,6 +163,56 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
     (st, ct, ok)
 }
 
+/// [`block`] for a block padded with zeros: [`kernel`] written on `wide`'s 4-lane vectors,
+/// the same operations in the same order (so the same results, bit for bit: the test
+/// `array_matches_scalar`).
+///
+/// Why not [`block`]: for a block whose last lanes are padding the compiler drops the unused
+/// lanes and splits the rest into a 2-lane and a 1-lane copy of the kernel, twice the
+/// arithmetic of one 4-lane block (a 3-joint CRBA: 33.6 ns with [`block`], 30.6 with this).
+/// On full blocks, which it keeps whole, its own code measured 10-15 % faster than this.
+/// With AVX a vector is one register; without, two 2-lane halves.
+#[inline(always)]
+fn padded_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
+    let v = f64x4::new(*x);
+    let k4 = f64x4::splat;
+    let shifted = v.mul_add(k4(FRAC_2_PI), k4(ROUND_MAGIC));
+    let quadrant = shifted.to_bits();
+    let k = shifted - k4(ROUND_MAGIC);
+    let nk = -k;
+    let r = if cfg!(target_feature = "fma") {
+        nk.mul_add(k4(PIO2_LO), nk.mul_add(k4(PIO2_HI), v))
+    } else {
+        nk.mul_add(k4(PIO2_3), nk.mul_add(k4(PIO2_2), nk.mul_add(k4(PIO2_1), v)))
+    };
+    let z = r * r;
+    let z2 = z * z;
+    let z4 = z2 * z2;
+    let poly = |a: Real, b: Real| k4(a).mul_add(z, k4(b));
+    let ps = z4.mul_add(
+        z2.mul_add(poly(S[8], S[7]), poly(S[6], S[5])),
+        z2.mul_add(poly(S[4], S[3]), poly(S[2], S[1])),
+    );
+    let pc = z4.mul_add(
+        z2.mul_add(poly(C[9], C[8]), poly(C[7], C[6])),
+        z2.mul_add(poly(C[5], C[4]), poly(C[3], C[2])),
+    );
+    let s = (r * z).mul_add(ps, r);
+    let hz = k4(0.5) * z;
+    let w = k4(1.0) - hz;
+    let c = w + z2.mul_add(pc, (k4(1.0) - w) - hz);
+    let one = u64x4::splat(1);
+    let two = u64x4::splat(2);
+    let odd = f64x4::from_bits(u64x4::ZERO - (quadrant & one));
+    let (a, b) = (odd.bitselect(c, s), odd.bitselect(s, c));
+    let sin_sign = (quadrant & two) << 62;
+    let cos_sign = ((quadrant + one) & two) << 62;
+    let sin = f64x4::from_bits(a.to_bits() ^ sin_sign);
+    let cos = f64x4::from_bits(b.to_bits() ^ cos_sign);
+    let ok = v.abs().simd_lt(k4(LIMIT)).all();
+    (sin.to_array(), cos.to_array(), ok)
+}
+
 /// The branch-free kernel, valid for |x| < [`LIMIT`] (garbage, but no trap, beyond).
 #[inline(always)]
 fn kernel(x: Real) -> (Real, Real) {
@@ -142,8 +221,15 @@ fn kernel(x: Real) -> (Real, Real) {
     let shifted = fma(x, FRAC_2_PI, ROUND_MAGIC);
     let quadrant = shifted.to_bits();
     let k = shifted - ROUND_MAGIC;
-    // k PIO2_1 and k PIO2_2 are exact, so fused or not these steps round the same
-    let r = fma(-k, PIO2_3, fma(-k, PIO2_2, fma(-k, PIO2_1, x)));
+    let r = if cfg!(target_feature = "fma") {
+        // fused: x - k pi/2 with pi/2 in two parts, the first to full precision; the first
+        // step is exact before its one rounding (a relative 2^-53 of r), the second part's
+        // product is 1e-16 of the first's (one step shorter than the three below)
+        fma(-k, PIO2_LO, fma(-k, PIO2_HI, x))
+    } else {
+        // k PIO2_1 and k PIO2_2 are exact, so these steps round only in their sums
+        fma(-k, PIO2_3, fma(-k, PIO2_2, fma(-k, PIO2_1, x)))
+    };
     let z = r * r;
     let z2 = z * z;
     let z4 = z2 * z2;
@@ -227,6 +313,35 @@ mod tests {
         assert!(worst_ulps <= 1.0, "worst difference {worst_ulps} ulps");
         assert!(sin_cos(Real::NAN).0.is_nan());
         assert_eq!(sin_cos(1e6), 1e6f64.sin_cos());
+    }
+
+    /// The fixed-size version gives exactly the scalar results, and `None` for an angle out of
+    /// range anywhere among them.
+    #[test]
+    fn array_matches_scalar() {
+        fn check<const N: usize>() {
+            let x: [Real; N] = std::array::from_fn(|i| 0.9 * i as Real - 2.3);
+            let (s, c) = sin_cos_in_range(&x).expect("in range");
+            for i in 0..N {
+                let (s0, c0) = sin_cos(x[i]);
+                assert_eq!(
+                    (s[i].to_bits(), c[i].to_bits()),
+                    (s0.to_bits(), c0.to_bits()),
+                    "N {N}, angle {i}"
+                );
+            }
+            for bad in [Real::NAN, Real::INFINITY, -Real::INFINITY, 2e5] {
+                let mut y = x;
+                y[N - 1] = bad;
+                assert!(sin_cos_in_range(&y).is_none(), "N {N}: {bad} taken as in range");
+            }
+        }
+        check::<1>();
+        check::<2>();
+        check::<3>();
+        check::<4>();
+        check::<5>();
+        check::<9>();
     }
 
     /// The slice version gives exactly the scalar results, including the library fallback
