@@ -17,11 +17,11 @@
 //!    mirroring pass; a branched tree walks the parent array and writes only the entries
 //!    between a body and its ancestors (the others are zero from `Data::new`).
 //!
-//! A chain of fewer than 5 joints runs the poses and all three steps in one function on
-//! fixed-size arrays (`crba_chain_fixed`), where the separate passes would spend as much on
-//! their set-up as on the arithmetic; when its joints are all revolute on unrotated placements
-//! it takes each body's angle as the sum of the joint angles, with the axes and `F_i` written
-//! out for revolute joints (`revolute_chain_fixed`).
+//! A short chain runs the poses and all three steps in one function on fixed-size arrays
+//! (`crba_chain_fixed`), where the separate passes would spend as much on their set-up as on
+//! the arithmetic: up to 8 joints when they are all revolute on unrotated placements, which
+//! takes each body's angle as the sum of the joint angles, with the axes and `F_i` written out
+//! for revolute joints (`revolute_chain_fixed`); up to 4 joints otherwise.
 //!
 //! Cost: O(n d) for a tree of depth d (O(n^2) for a chain). [`crba_rows`] gives selected rows
 //! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
@@ -62,27 +62,42 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
     Ok(&data.h)
 }
 
-/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`]. Measured against the
-/// separate passes (interleaved, minimum of 5 medians, native build): 0.50 / 0.61 / 0.74 / 0.85
-/// of their time for N = 1 / 2 / 3 / 4, the same at N = 5 and 8 % more at N = 6.
-const SMALL_FUSED: usize = 5;
+/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`]: measured on revolute
+/// chains against the separate passes (interleaved, minimum of 12 medians, native build),
+/// 0.76 / 0.92 of their time for N = 6 / 8, then 1.27 / 1.03 / 1.23 for N = 10 / 12 / 14.
+const SMALL_FUSED: usize = 9;
+
+/// Below this many joints a chain that is not all revolute on unrotated placements runs the
+/// passes' arithmetic in [`crba_chain_fixed`]: measured against the separate passes
+/// (interleaved, minimum of 5 medians, native build), 0.50 / 0.61 / 0.74 / 0.85 of their time
+/// for N = 1 / 2 / 3 / 4, the same at N = 5 and 8 % more at N = 6.
+const SMALL_COMPOSED: usize = 5;
 
 /// One [`crba_chain_fixed`] instance per size below [`SMALL_FUSED`] (index N - 1).
 type FusedFn = fn(&Model, &mut Data, &[Real]) -> bool;
-const FUSED: [FusedFn; SMALL_FUSED - 1] =
-    [crba_chain_fixed::<1>, crba_chain_fixed::<2>, crba_chain_fixed::<3>, crba_chain_fixed::<4>];
+const FUSED: [FusedFn; SMALL_FUSED - 1] = [
+    crba_chain_fixed::<1>,
+    crba_chain_fixed::<2>,
+    crba_chain_fixed::<3>,
+    crba_chain_fixed::<4>,
+    crba_chain_fixed::<5>,
+    crba_chain_fixed::<6>,
+    crba_chain_fixed::<7>,
+    crba_chain_fixed::<8>,
+];
 
 /// The whole CRBA of a chain of N < [`SMALL_FUSED`] joints in one function on fixed-size
 /// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`], with
 /// every intermediate in local arrays and every bound known at compile time, and the same
 /// results written into `data` (poses, world composites, H; the axes and `F_i` stay in
 /// registers). A chain whose joints are all revolute on placements without rotation (the
-/// usual planar linkage) takes [`revolute_chain_fixed`]; any other the same arithmetic as the
-/// passes, in the same order.
+/// usual planar linkage) takes [`revolute_chain_fixed`]; any other chain below
+/// [`SMALL_COMPOSED`] joints the same arithmetic as the passes, in the same order.
 ///
 /// It also makes the checks of `crba` on its arrays: `false` (and nothing written) when the
-/// model is not a chain, `q` has not N entries or an angle is not finite, for the general path
-/// to take (and report) it.
+/// model is not a chain, `q` has not N entries or an angle is not finite (or out of the sine
+/// kernel's range), or the chain is not revolute from [`SMALL_COMPOSED`] joints up, for the
+/// general path to take (and report) it.
 ///
 /// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
 /// loop control) as on the arithmetic, and the general checks (the length and finiteness of
@@ -130,7 +145,8 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
             &mut data.h,
         );
     }
-    if !q.iter().all(|x| x.is_finite()) {
+    // other chains: the passes' arithmetic, fused only where that was measured faster
+    if N >= SMALL_COMPOSED || !q.iter().all(|x| x.is_finite()) {
         return false;
     }
     let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
@@ -634,7 +650,16 @@ mod tests {
         let mut worst_h: Real = 0.0;
         for n in 1..SMALL_FUSED {
             for (model, summed) in [(mixed_chain(n), false), (revolute_chain(n), true)] {
-                let takes_sums = [takes_sums::<1>, takes_sums::<2>, takes_sums::<3>, takes_sums::<4>];
+                let takes_sums = [
+                    takes_sums::<1>,
+                    takes_sums::<2>,
+                    takes_sums::<3>,
+                    takes_sums::<4>,
+                    takes_sums::<5>,
+                    takes_sums::<6>,
+                    takes_sums::<7>,
+                    takes_sums::<8>,
+                ];
                 assert_eq!(takes_sums[n - 1](&model), summed, "n {n}: which poses");
                 let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
                 for t in 0..20 {
@@ -643,10 +668,11 @@ mod tests {
                     crba(&model, &mut fused, &q).expect("crba");
                     poses(&model, &mut passes, &q);
                     crba_unchecked(&model, &mut passes);
-                    // the poses and composites: the same bits, or within 1e-15; H: within a few
-                    // roundings of its largest entry (its small entries are differences)
-                    let tol: Real = if summed { 1e-15 } else { 0.0 };
-                    let same = |a: Real, b: Real| (a - b).abs() <= tol * (1.0 + b.abs());
+                    // the poses and composites: the same bits (the passes' arithmetic), or
+                    // within 16 roundings of their scale (the summed angles, up to 8 bodies
+                    // deep); H: within 8 roundings of its largest entry (its small entries are
+                    // differences)
+                    let tol: Real = if summed { 16.0 * Real::EPSILON } else { 0.0 };
                     let h_max = passes.h.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
                     for (a, b) in fused.h.iter().zip(passes.h.iter()) {
                         worst_h = worst_h.max((a - b).abs() / h_max);
@@ -656,21 +682,27 @@ mod tests {
                         let (xa, xb) = (fused.x_up[i], passes.x_up[i]);
                         let (wa, wb) = (fused.x_world[i], passes.x_world[i]);
                         let (ia, ib) = (fused.i_c_world[i], passes.i_c_world[i]);
-                        for (a, b) in [
-                            (xa.c, xb.c),
-                            (xa.s, xb.s),
-                            (xa.r[0], xb.r[0]),
-                            (xa.r[1], xb.r[1]),
-                            (wa.c, wb.c),
-                            (wa.s, wb.s),
-                            (wa.r[0], wb.r[0]),
-                            (wa.r[1], wb.r[1]),
-                            (ia.m, ib.m),
-                            (ia.h[0], ib.h[0]),
-                            (ia.h[1], ib.h[1]),
-                            (ia.i_o, ib.i_o),
+                        // each quantity against the scale of its own kind (a pose's rotation
+                        // and origin, a composite's largest component)
+                        let ic_scale = ib.m.max(ib.h[0].abs()).max(ib.h[1].abs()).max(ib.i_o.abs());
+                        for (a, b, scale) in [
+                            (xa.c, xb.c, 1.0),
+                            (xa.s, xb.s, 1.0),
+                            (xa.r[0], xb.r[0], 1.0 + xb.r[0].abs().max(xb.r[1].abs())),
+                            (xa.r[1], xb.r[1], 1.0 + xb.r[0].abs().max(xb.r[1].abs())),
+                            (wa.c, wb.c, 1.0),
+                            (wa.s, wb.s, 1.0),
+                            (wa.r[0], wb.r[0], 1.0 + wb.r[0].abs().max(wb.r[1].abs())),
+                            (wa.r[1], wb.r[1], 1.0 + wb.r[0].abs().max(wb.r[1].abs())),
+                            (ia.m, ib.m, ic_scale),
+                            (ia.h[0], ib.h[0], ic_scale),
+                            (ia.h[1], ib.h[1], ic_scale),
+                            (ia.i_o, ib.i_o, ic_scale),
                         ] {
-                            assert!(same(a, b), "n {n}, body {i}: {a} against {b} (summed {summed})");
+                            assert!(
+                                (a - b).abs() <= tol * scale,
+                                "n {n}, body {i}: {a} against {b} (summed {summed})"
+                            );
                         }
                     }
                 }
