@@ -264,6 +264,9 @@ fn revolute_chain_fixed<const N: usize>(
     true
 }
 
+/// The bits of 1.0.
+const ONE_BITS: u64 = 1.0f64.to_bits();
+
 /// The sign of each joint (+1 about z, -1 about -z) when every joint of the chain is revolute
 /// on a placement without rotation (what [`crba_chain_fixed`] needs to take each body's angle
 /// as the sum of the joint angles); `None` otherwise.
@@ -276,7 +279,9 @@ fn revolute_signs<const N: usize>(joint: &[JointType; N], x_tree: &[Transform; N
             JointType::RevoluteCw => -1.0,
             JointType::Prismatic { .. } => return None,
         };
-        if x_tree[i].c != 1.0 || x_tree[i].s != 0.0 {
+        // no rotation: cos 1 and sin +0 exactly, tested on the bits (one integer test per
+        // joint; a sine of -0 takes the general way)
+        if (x_tree[i].c.to_bits() ^ ONE_BITS) | x_tree[i].s.to_bits() != 0 {
             return None;
         }
     }
