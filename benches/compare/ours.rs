@@ -458,17 +458,19 @@ impl<const N: usize> FloorChain<N> {
     /// instead of composing the joints' rotations.
     #[inline(never)]
     fn crba<const SUM_ANGLES: bool>(&self, q: &[f64; N], h: &mut [[f64; N]; N]) {
-        let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
-        if SUM_ANGLES {
+        // the engine's fixed-size sine-cosine (one padded block below 4 angles); the states
+        // are in its range
+        let (sq, cq) = if SUM_ANGLES {
             let (mut sum, mut a) = ([0.0; N], 0.0);
             for i in 0..N {
                 a += q[i];
                 sum[i] = a;
             }
-            trig::sin_cos_slice(&sum, &mut sq, &mut cq);
+            trig::sin_cos_in_range(&sum)
         } else {
-            trig::sin_cos_slice(q, &mut sq, &mut cq);
+            trig::sin_cos_in_range(q)
         }
+        .unwrap_or(([0.0; N], [1.0; N]));
         let (mut px, mut py, mut gx, mut gy) = ([0.0; N], [0.0; N], [0.0; N], [0.0; N]);
         let (mut c, mut s, mut x, mut y) = (1.0, 0.0, 0.0, 0.0);
         for i in 0..N {
