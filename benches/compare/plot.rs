@@ -6,7 +6,9 @@
 //! ```
 //!
 //! Reads the CSV that `benches/compare/run.sh` writes (columns `algo,mech,dofs,ours_ns,
-//! pinocchio_ns,...`), uses the chain rows (`chainN`). Without arguments (as under a plain
+//! pinocchio_ns,...,ours_fast_ns,pinocchio_fast_ns`), uses the chain rows (`chainN`) and each
+//! library's fastest round (`*_fast_ns`, the cells of the fast-state table; the medians `*_ns`
+//! for a CSV without them). Without arguments (as under a plain
 //! `cargo bench`) it prints its usage and exits successfully. With the `phases` output of the
 //! `compare` bench it adds our rows 0 and 1 of H (what the balance model needs) against the
 //! full CRBA. Text uses the repository's embedded DejaVu Sans Mono; should drawing text fail,
@@ -44,8 +46,13 @@ fn read_csv(path: &str) -> Result<Vec<Series>, Box<dyn Error>> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().ok_or("empty CSV")?.split(',').collect();
     let col = |name: &str| header.iter().position(|h| *h == name).ok_or(format!("no column `{name}`"));
-    let (ca, cm, cd, co, cp) =
-        (col("algo")?, col("mech")?, col("dofs")?, col("ours_ns")?, col("pinocchio_ns")?);
+    // each library's fastest round (the fast-state table) where the CSV has it, else the
+    // medians over rounds
+    let (co, cp) = match (col("ours_fast_ns"), col("pinocchio_fast_ns")) {
+        (Ok(o), Ok(p)) => (o, p),
+        _ => (col("ours_ns")?, col("pinocchio_ns")?),
+    };
+    let (ca, cm, cd) = (col("algo")?, col("mech")?, col("dofs")?);
     let mut series: Vec<Series> = Vec::new();
     for line in lines {
         let f: Vec<&str> = line.split(',').collect();

@@ -98,6 +98,9 @@ def table(raw, memory, out_csv):
                     "speedup": round(pm / om, 3),
                     "ours_min_ns": round(min(mins[("ours", algo, mech)]), 2),
                     "pinocchio_min_ns": round(min(mins[("pinocchio", algo, mech)]), 2),
+                    # the fast-state table's cells: the fastest round's median
+                    "ours_fast_ns": round(min(o), 2),
+                    "pinocchio_fast_ns": round(min(p), 2),
                     "rounds": min(len(o), len(p)),
                 }
             )
