@@ -224,10 +224,11 @@ pub(crate) fn check_vec(what: &'static str, v: &[Real], expected: usize) -> Resu
     if v.len() != expected {
         return Err(Error::SizeMismatch { what, expected, got: v.len() });
     }
-    for (i, x) in v.iter().enumerate() {
-        if !x.is_finite() {
-            return Err(Error::NonFinite { what, location: format!("index {i}") });
-        }
+    // the test without the index (which the error alone needs: a loop that keeps it for the
+    // message kept it in memory on every element)
+    if v.iter().all(|x| x.is_finite()) {
+        return Ok(());
     }
-    Ok(())
+    let i = v.iter().position(|x| !x.is_finite()).unwrap_or_default();
+    Err(Error::NonFinite { what, location: format!("index {i}") })
 }
