@@ -103,7 +103,7 @@ const FUSED: [FusedFn; SMALL_FUSED - 1] = [
 /// loop control) as on the arithmetic, and the general checks (the length and finiteness of
 /// `q`, whether the model is a chain) cost 10 % of a 3-joint CRBA. Measured at N = 3 (native
 /// build, interleaved): the separate passes 47 ns, this with the general checks in front
-/// 34.5 ns, with the summed angles and its own checks 30.6 ns. Its twins are the tests
+/// 34.5 ns, with the summed angles and its own checks 29.6 ns. Its twins are the tests
 /// `fused_chain_matches_the_passes` and `fused_chain_refuses_what_the_passes_refuse` below.
 #[inline(never)]
 fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
