@@ -6,7 +6,9 @@
     table.py phases PHASE_FILE                 -> our forward dynamics phase by phase
 
 RAW_FILE holds `RESULT,<lib>,<algo>,<mech>,<median_ns>,<min_ns>` lines from several interleaved
-rounds; a cell is the median over rounds of the per-round medians (and the minimum of minima).
+rounds; a cell is the median over rounds of the per-round medians (CSV `*_ns`), beside the
+fastest round's median (the fast-state table, CSV `*_fast_ns`) and the minimum of minima
+(`*_min_ns`).
 Standard library only.
 """
 
