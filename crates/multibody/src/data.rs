@@ -48,7 +48,7 @@ pub struct Data {
     pub(crate) cos_q: Vec<Real>,
     /// Composite rigid-body inertias in world coordinates (CRBA).
     pub i_c_world: Vec<Inertia>,
-    /// CRBA's workspace on chains of 5 joints or more and on trees: the joint axes `S_i` in
+    /// CRBA's workspace on trees and on the chains its fused pass does not take: the joint axes `S_i` in
     /// world coordinates, one array per component (`[omega, vx, vy]`, index `i - 1`), so that
     /// the entries of H vectorise. Not a result: the fused pass of short chains keeps them in
     /// registers and does not write them.

@@ -227,7 +227,6 @@ fn revolute_chain_fixed<const N: usize>(
         prev = x;
     }
     *x_world = xw;
-    let (mut px, mut py) = ([0.0; N], [0.0; N]);
     let (mut f0, mut f1, mut f2) = ([0.0; N], [0.0; N], [0.0; N]);
     let mut icw = [Inertia::ZERO; N];
     let mut acc = Inertia::ZERO;
@@ -235,7 +234,6 @@ fn revolute_chain_fixed<const N: usize>(
         acc += inertia[k].transform_to_parent(&xw[k]);
         icw[k] = acc;
         let [x, y] = xw[k].r;
-        (px[k], py[k]) = (x, y);
         // F+ = I^c [1, y, -x]
         f0[k] = fma(-acc.h[0], x, fma(-acc.h[1], y, acc.i_o));
         f1[k] = fma(acc.m, y, -acc.h[1]);
@@ -250,16 +248,21 @@ fn revolute_chain_fixed<const N: usize>(
         return false;
     };
     let clockwise = sign.iter().any(|&s| s < 0.0);
+    // S+_r . F+_c with S+_r = [1, y_r, -x_r]
+    let entry = |r: usize, c: usize| {
+        let [x, y] = xw[r].r;
+        fma(y, f1[c], fma(-x, f2[c], f0[c]))
+    };
     for c in 0..N {
         for r in 0..c {
-            let mut v = fma(py[r], f1[c], fma(-px[r], f2[c], f0[c]));
+            let mut v = entry(r, c);
             if clockwise {
                 v *= sign[r] * sign[c];
             }
             h[c][r] = v;
             h[r][c] = v;
         }
-        h[c][c] = fma(py[c], f1[c], fma(-px[c], f2[c], f0[c])) + arm[c];
+        h[c][c] = entry(c, c) + arm[c];
     }
     true
 }
@@ -598,19 +601,13 @@ mod tests {
     use super::*;
     use crate::model::{JointSpec, ModelBuilder};
 
-    /// A chain of `n` joints of every kind, on rotated placements and with armature.
-    fn mixed_chain(n: usize) -> Model {
+    /// A chain of `n` bodies on the joints `joint(k)`, with armature.
+    fn chain(n: usize, joint: impl Fn(usize) -> JointSpec) -> Model {
         let mut b = ModelBuilder::new();
         let mut parent = "world".to_string();
         for k in 0..n {
             let name = format!("b{k}");
-            let joint = match k % 3 {
-                0 => JointSpec::revolute(&format!("j{k}")),
-                1 => JointSpec::prismatic(&format!("j{k}"), [0.6, 0.8]),
-                _ => JointSpec::revolute_cw(&format!("j{k}")),
-            };
-            let joint = joint.at_pose(0.2 + 0.1 * k as Real, -0.05 * k as Real, 0.3 * k as Real - 0.4);
-            let joint = JointSpec { armature: 0.01 * k as Real, ..joint };
+            let joint = JointSpec { armature: 0.01 * k as Real, ..joint(k) };
             let inertia = Inertia::new(1.0 + 0.3 * k as Real, [0.1, 0.02 * k as Real], 0.02);
             b.add_body(&name, &parent, joint, inertia).expect("valid");
             parent = name;
@@ -618,25 +615,29 @@ mod tests {
         b.build().expect("valid chain")
     }
 
+    /// A chain of `n` joints of every kind, on rotated placements and with armature.
+    fn mixed_chain(n: usize) -> Model {
+        chain(n, |k| {
+            let joint = match k % 3 {
+                0 => JointSpec::revolute(&format!("j{k}")),
+                1 => JointSpec::prismatic(&format!("j{k}"), [0.6, 0.8]),
+                _ => JointSpec::revolute_cw(&format!("j{k}")),
+            };
+            joint.at_pose(0.2 + 0.1 * k as Real, -0.05 * k as Real, 0.3 * k as Real - 0.4)
+        })
+    }
+
     /// A chain of `n` revolute joints of both senses on placements without rotation, with
     /// armature: the chains whose bodies' angles [`crba_chain_fixed`] takes as sums.
     fn revolute_chain(n: usize) -> Model {
-        let mut b = ModelBuilder::new();
-        let mut parent = "world".to_string();
-        for k in 0..n {
-            let name = format!("b{k}");
+        chain(n, |k| {
             let joint = if k % 2 == 0 {
                 JointSpec::revolute(&format!("j{k}"))
             } else {
                 JointSpec::revolute_cw(&format!("j{k}"))
             };
-            let joint = joint.at(0.3 + 0.1 * k as Real, 0.05 * k as Real - 0.02);
-            let joint = JointSpec { armature: 0.01 * k as Real, ..joint };
-            let inertia = Inertia::new(1.0 + 0.3 * k as Real, [0.1, 0.02 * k as Real], 0.02);
-            b.add_body(&name, &parent, joint, inertia).expect("valid");
-            parent = name;
-        }
-        b.build().expect("valid chain")
+            joint.at(0.3 + 0.1 * k as Real, 0.05 * k as Real - 0.02)
+        })
     }
 
     /// Whether [`crba_chain_fixed`] takes the summed angles on this chain of N joints.

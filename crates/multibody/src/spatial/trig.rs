@@ -23,6 +23,7 @@
 //!    by the bits of k (integer operations on the bit patterns, no branch and no table).
 
 use super::{Real, fma};
+use std::ops::{Add, BitAnd, BitXor, Mul, Neg, Shl, Sub};
 use wide::{f64x4, u64x4};
 
 const FRAC_2_PI: Real = std::f64::consts::FRAC_2_PI;
@@ -163,9 +164,9 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
     (st, ct, ok)
 }
 
-/// [`block`] for a block padded with zeros: [`kernel`] written on `wide`'s 4-lane vectors,
-/// the same operations in the same order (so the same results, bit for bit: the test
-/// `array_matches_scalar`).
+/// [`block`] for a block padded with zeros: [`kernel`] on `wide`'s 4-lane vectors (the same
+/// operations in the same order, so the same results, bit for bit: the test
+/// `array_matches_scalar`), and whether every angle was in range.
 ///
 /// Why not [`block`]: for a block whose last lanes are padding the compiler drops the unused
 /// lanes and splits the rest into a 2-lane and a 1-lane copy of the kernel, twice the
@@ -175,88 +176,145 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
 #[inline(always)]
 fn padded_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
     let v = f64x4::new(*x);
-    let k4 = f64x4::splat;
-    let shifted = v.mul_add(k4(FRAC_2_PI), k4(ROUND_MAGIC));
-    let quadrant = shifted.to_bits();
-    let k = shifted - k4(ROUND_MAGIC);
-    let nk = -k;
-    let r = if cfg!(target_feature = "fma") {
-        nk.mul_add(k4(PIO2_LO), nk.mul_add(k4(PIO2_HI), v))
-    } else {
-        nk.mul_add(k4(PIO2_3), nk.mul_add(k4(PIO2_2), nk.mul_add(k4(PIO2_1), v)))
-    };
-    let z = r * r;
-    let z2 = z * z;
-    let z4 = z2 * z2;
-    let poly = |a: Real, b: Real| k4(a).mul_add(z, k4(b));
-    let ps = z4.mul_add(
-        z2.mul_add(poly(S[8], S[7]), poly(S[6], S[5])),
-        z2.mul_add(poly(S[4], S[3]), poly(S[2], S[1])),
-    );
-    let pc = z4.mul_add(
-        z2.mul_add(poly(C[9], C[8]), poly(C[7], C[6])),
-        z2.mul_add(poly(C[5], C[4]), poly(C[3], C[2])),
-    );
-    let s = (r * z).mul_add(ps, r);
-    let hz = k4(0.5) * z;
-    let w = k4(1.0) - hz;
-    let c = w + z2.mul_add(pc, (k4(1.0) - w) - hz);
-    let one = u64x4::splat(1);
-    let two = u64x4::splat(2);
-    let odd = f64x4::from_bits(u64x4::ZERO - (quadrant & one));
-    let (a, b) = (odd.bitselect(c, s), odd.bitselect(s, c));
-    let sin_sign = (quadrant & two) << 62;
-    let cos_sign = ((quadrant + one) & two) << 62;
-    let sin = f64x4::from_bits(a.to_bits() ^ sin_sign);
-    let cos = f64x4::from_bits(b.to_bits() ^ cos_sign);
-    let ok = v.abs().simd_lt(k4(LIMIT)).all();
-    (sin.to_array(), cos.to_array(), ok)
+    let (sin, cos) = kernel(v);
+    (sin.to_array(), cos.to_array(), v.abs().simd_lt(f64x4::splat(LIMIT)).all())
 }
 
-/// The branch-free kernel, valid for |x| < [`LIMIT`] (garbage, but no trap, beyond).
+/// What [`kernel`] needs of its numbers: one angle (`Real`, also what the compiler vectorises
+/// in [`block`]) or four in a vector (`f64x4`, [`padded_block`]).
+trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
+    /// The bit patterns: `u64`, `u64x4`.
+    type Bits: Copy
+        + BitAnd<Output = Self::Bits>
+        + BitXor<Output = Self::Bits>
+        + Shl<u32, Output = Self::Bits>;
+    fn splat(x: Real) -> Self;
+    fn splat_bits(b: u64) -> Self::Bits;
+    /// `self * b + c` as [`fma`] does it: fused where the target has FMA.
+    fn mul_add(self, b: Self, c: Self) -> Self;
+    fn to_bits(self) -> Self::Bits;
+    fn from_bits(b: Self::Bits) -> Self;
+    /// `(c, s)` where bit 0 of `q` is set, `(s, c)` where it is not (lane by lane).
+    fn swap_if_odd(q: Self::Bits, s: Self, c: Self) -> (Self, Self);
+    /// `q + 1`, wrapping.
+    fn next(q: Self::Bits) -> Self::Bits;
+}
+
+impl Lanes for Real {
+    type Bits = u64;
+    #[inline(always)]
+    fn splat(x: Real) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn splat_bits(b: u64) -> u64 {
+        b
+    }
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        fma(self, b, c)
+    }
+    #[inline(always)]
+    fn to_bits(self) -> u64 {
+        Real::to_bits(self)
+    }
+    #[inline(always)]
+    fn from_bits(b: u64) -> Self {
+        Real::from_bits(b)
+    }
+    #[inline(always)]
+    fn swap_if_odd(q: u64, s: Self, c: Self) -> (Self, Self) {
+        // a select, which vectorises (the quadrant is unpredictable)
+        if q & 1 != 0 { (c, s) } else { (s, c) }
+    }
+    #[inline(always)]
+    fn next(q: u64) -> u64 {
+        q.wrapping_add(1)
+    }
+}
+
+impl Lanes for f64x4 {
+    type Bits = u64x4;
+    #[inline(always)]
+    fn splat(x: Real) -> Self {
+        f64x4::splat(x)
+    }
+    #[inline(always)]
+    fn splat_bits(b: u64) -> u64x4 {
+        u64x4::splat(b)
+    }
+    #[inline(always)]
+    fn mul_add(self, b: Self, c: Self) -> Self {
+        // fused with AVX and FMA, `self * b + c` otherwise, as `fma`
+        f64x4::mul_add(self, b, c)
+    }
+    #[inline(always)]
+    fn to_bits(self) -> u64x4 {
+        f64x4::to_bits(self)
+    }
+    #[inline(always)]
+    fn from_bits(b: u64x4) -> Self {
+        f64x4::from_bits(b)
+    }
+    #[inline(always)]
+    fn swap_if_odd(q: u64x4, s: Self, c: Self) -> (Self, Self) {
+        let odd = f64x4::from_bits(u64x4::ZERO - (q & u64x4::splat(1)));
+        (odd.bitselect(c, s), odd.bitselect(s, c))
+    }
+    #[inline(always)]
+    fn next(q: u64x4) -> u64x4 {
+        q + u64x4::splat(1)
+    }
+}
+
+/// The branch-free kernel, valid for |x| < [`LIMIT`] (garbage, but no trap, beyond), on one
+/// angle or on a vector of them.
 #[inline(always)]
-fn kernel(x: Real) -> (Real, Real) {
+fn kernel<T: Lanes>(x: T) -> (T, T) {
+    let k1 = T::splat;
     // round to nearest by the 1.5 * 2^52 trick: the C library's `round` is a call on baseline
     // x86-64, and the integer quadrant falls out of the low bits of the mantissa
-    let shifted = fma(x, FRAC_2_PI, ROUND_MAGIC);
+    let shifted = x.mul_add(k1(FRAC_2_PI), k1(ROUND_MAGIC));
     let quadrant = shifted.to_bits();
-    let k = shifted - ROUND_MAGIC;
+    let k = shifted - k1(ROUND_MAGIC);
+    let nk = -k;
     let r = if cfg!(target_feature = "fma") {
         // fused: x - k pi/2 with pi/2 in two parts, the first to full precision; the first
         // step is exact before its one rounding (a relative 2^-53 of r), the second part's
         // product is 1e-16 of the first's (one step shorter than the three below)
-        fma(-k, PIO2_LO, fma(-k, PIO2_HI, x))
+        nk.mul_add(k1(PIO2_LO), nk.mul_add(k1(PIO2_HI), x))
     } else {
         // k PIO2_1 and k PIO2_2 are exact, so these steps round only in their sums
-        fma(-k, PIO2_3, fma(-k, PIO2_2, fma(-k, PIO2_1, x)))
+        nk.mul_add(k1(PIO2_3), nk.mul_add(k1(PIO2_2), nk.mul_add(k1(PIO2_1), x)))
     };
     let z = r * r;
     let z2 = z * z;
     let z4 = z2 * z2;
     // the tails after the leading terms, by Estrin's scheme (a short dependency chain)
-    let ps = fma(
-        z4,
-        fma(z2, fma(S[8], z, S[7]), fma(S[6], z, S[5])),
-        fma(z2, fma(S[4], z, S[3]), fma(S[2], z, S[1])),
+    let pair = |a: Real, b: Real| k1(a).mul_add(z, k1(b));
+    let ps = z4.mul_add(
+        z2.mul_add(pair(S[8], S[7]), pair(S[6], S[5])),
+        z2.mul_add(pair(S[4], S[3]), pair(S[2], S[1])),
     );
-    let pc = fma(
-        z4,
-        fma(z2, fma(C[9], z, C[8]), fma(C[7], z, C[6])),
-        fma(z2, fma(C[5], z, C[4]), fma(C[3], z, C[2])),
+    let pc = z4.mul_add(
+        z2.mul_add(pair(C[9], C[8]), pair(C[7], C[6])),
+        z2.mul_add(pair(C[5], C[4]), pair(C[3], C[2])),
     );
     // sin r = r + r^3 P(z): the leading term exact, the rounding of the tail a fraction of it
-    let s = fma(r * z, ps, r);
+    let s = (r * z).mul_add(ps, r);
     // cos r = 1 - z/2 + z^2 Q(z) with `w = 1 - z/2` and its rounding error added back
     // (`(1 - w) - z/2` is exact), so that the large leading part carries no rounding
-    let hz = 0.5 * z;
-    let w = 1.0 - hz;
-    let c = w + fma(z2, pc, (1.0 - w) - hz);
+    let hz = k1(0.5) * z;
+    let w = k1(1.0) - hz;
+    let c = w + z2.mul_add(pc, (k1(1.0) - w) - hz);
     // (sin, cos)(r + k pi/2) for k mod 4 = 0, 1, 2, 3: (s, c), (c, -s), (-s, -c), (-c, s);
-    // a select and two sign flips, which vectorise (the quadrant is unpredictable)
-    let (a, b) = if quadrant & 1 != 0 { (c, s) } else { (s, c) };
-    let sin_sign = (quadrant & 2) << 62;
-    let cos_sign = (quadrant.wrapping_add(1) & 2) << 62;
-    (Real::from_bits(a.to_bits() ^ sin_sign), Real::from_bits(b.to_bits() ^ cos_sign))
+    // a swap by bit 0 of k and two sign flips by bit 1 of k and of k + 1 (integer operations
+    // on the bit patterns, no branch and no table)
+    let (a, b) = T::swap_if_odd(quadrant, s, c);
+    let two = T::splat_bits(2);
+    let sin_sign = (quadrant & two) << 62;
+    let cos_sign = (T::next(quadrant) & two) << 62;
+    (T::from_bits(a.to_bits() ^ sin_sign), T::from_bits(b.to_bits() ^ cos_sign))
 }
 
 const ROUND_MAGIC: Real = 6_755_399_441_055_744.0;
