@@ -28,10 +28,19 @@
 //!    slips), a controller error (D or Y1 near zero), or a non-finite state. The run stops at a
 //!    fall.
 //!
+//! The comparison run without feed-forward (column `y2o`) steps in lockstep with the main run,
+//! one step of it before each step of the main run, so that both rows of a sample are at hand
+//! together. The summary is accumulated row by row as the rows are recorded, so it never needs
+//! the whole trace: how much of the trace a run keeps in memory is the caller's choice
+//! ([`TraceStore`]: every row, a bounded and evenly thinned set of rows for plots, or none), and
+//! [`Experiment::last_row`] hands out each row as it is recorded (the CLI streams them to disk).
+//!
 //! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them, 4 ABA passes
-//! (O(n)) and one RNEA (O(n)). After [`Experiment::new`] nothing is allocated per step: the trace
-//! columns are reserved for the whole run and the reference buffers are reused (a G switch and
-//! the first occurrence of a warning are the only exceptions, both rare events).
+//! (O(n)) and one RNEA (O(n)), twice with the comparison. After [`Experiment::new`] nothing is
+//! allocated per step: the stored trace columns are reserved up front (for the whole run with
+//! [`TraceStore::Full`], for the bound with [`TraceStore::Decimated`]) and the reference buffers
+//! are reused (a G switch and the first occurrence of a warning are the only exceptions, both rare
+//! events).
 
 use crate::commands::Command;
 use crate::controller::{Controller, FeedForward, Reference, Settings};
@@ -55,6 +64,24 @@ pub enum ControlMode {
         /// Control rate (Hz).
         rate: Real,
     },
+}
+
+/// How much of the recorded trace a run keeps in memory (the summary always sees every row).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum TraceStore {
+    /// Every recorded row: memory grows with the run (rows x columns x 8 bytes), reserved up
+    /// front.
+    #[default]
+    Full,
+    /// At most `max_rows` rows (at least 2), evenly spaced over the run: when the store is full,
+    /// every other row is dropped and the spacing doubles. The last row of the run is always
+    /// kept. For plots and animations of runs of any length.
+    Decimated {
+        /// The largest number of rows kept.
+        max_rows: usize,
+    },
+    /// No rows: the caller takes each one from [`Experiment::last_row`] as it is recorded.
+    None,
 }
 
 /// Seeded Gaussian noise on the measured joint positions and velocities.
@@ -359,6 +386,9 @@ pub struct Summary {
     /// Largest loop-closure residual `max |phi(q)|` after the plant's projections (0 for a
     /// tree).
     pub loop_residual: Real,
+    /// Whether the run was stopped early by [`Experiment::interrupt`] (the numbers cover the
+    /// part that ran).
+    pub interrupted: bool,
 }
 
 /// A finished run.
@@ -481,6 +511,7 @@ struct Cols {
     t: usize,
     y2c: usize,
     y2: usize,
+    y2o: Option<usize>,
     y3c: usize,
     y3: usize,
     q: usize,
@@ -495,6 +526,130 @@ struct Cols {
     friction: usize,
     cx: usize,
     l: usize,
+}
+
+/// The summary's numbers, accumulated row by row (so a run of any length needs none of its
+/// trace for them).
+#[derive(Clone, Debug)]
+struct Stats {
+    rows: usize,
+    tc_min: Real,
+    tc_max: Real,
+    peak_tau: Vec<Real>,
+    peak_friction: Real,
+    min_reaction_y: Real,
+    gv_min_abs: Real,
+    last_t: Real,
+    final_cx: Real,
+    /// Per interval between G switches: the number of switches applied before it, and its
+    /// numbers (`t_end` is filled in at the end).
+    segments: Vec<(usize, SegmentSummary)>,
+}
+
+impl Stats {
+    fn new(na: usize, switches: usize) -> Self {
+        Stats {
+            rows: 0,
+            tc_min: Real::INFINITY,
+            tc_max: 0.0,
+            peak_tau: vec![0.0; na],
+            peak_friction: 0.0,
+            min_reaction_y: Real::INFINITY,
+            gv_min_abs: Real::INFINITY,
+            last_t: 0.0,
+            final_cx: 0.0,
+            segments: Vec::with_capacity(switches + 1),
+        }
+    }
+
+    /// Takes in one recorded row; `switched` is the number of G switches applied so far.
+    fn add(&mut self, row: &[Real], c: &Cols, na: usize, switched: usize) {
+        self.rows += 1;
+        let t = row[c.t];
+        let tc = row[c.tc];
+        if tc > 0.0 {
+            self.tc_min = self.tc_min.min(tc);
+            self.tc_max = self.tc_max.max(tc);
+        }
+        for k in 0..na {
+            self.peak_tau[k] = self.peak_tau[k].max(row[c.tau + k].abs());
+        }
+        self.peak_friction = self.peak_friction.max(row[c.friction]);
+        self.min_reaction_y = self.min_reaction_y.min(row[c.ry]);
+        let gv = row[c.gv_y2].abs();
+        self.gv_min_abs = self.gv_min_abs.min(gv);
+        self.last_t = t;
+        self.final_cx = row[c.cx];
+        let (y1, err) = (row[c.y1], (row[c.y2] - row[c.y2c]).abs());
+        let err_o = c.y2o.map(|k| (row[k] - row[c.y2c]).abs());
+        match self.segments.last_mut() {
+            Some((s, g)) if *s == switched => {
+                g.y1_min = g.y1_min.min(y1);
+                g.y1_max = g.y1_max.max(y1);
+                g.max_tracking_error = g.max_tracking_error.max(err);
+                if let (Some(m), Some(e)) = (&mut g.max_tracking_error_without_feedforward, err_o) {
+                    *m = m.max(e);
+                }
+                g.gv_min_abs = g.gv_min_abs.min(gv);
+            }
+            _ => self.segments.push((
+                switched,
+                SegmentSummary {
+                    t_start: t,
+                    t_end: t,
+                    y1_min: y1,
+                    y1_max: y1,
+                    y1_start: y1,
+                    max_tracking_error: err,
+                    max_tracking_error_without_feedforward: err_o,
+                    gv_min_abs: gv,
+                },
+            )),
+        }
+    }
+
+    /// The summary of the rows taken in, with the run's other numbers.
+    fn summary(&self, switch_times: &[Real], limits: &[Real], friction: Option<Real>) -> Summary {
+        let finite_or_zero = |x: Real| if x.is_finite() { x } else { 0.0 };
+        let segments = self
+            .segments
+            .iter()
+            .map(|(s, g)| {
+                // an interval ends at the next switch, or with the run
+                let end = switch_times.get(*s).copied().filter(|e| *e <= self.last_t).unwrap_or(self.last_t);
+                SegmentSummary { t_end: end, ..g.clone() }
+            })
+            .collect();
+        let peak_torque = self.peak_tau.iter().fold(0.0, |a: Real, x| a.max(*x));
+        Summary {
+            tc_min: finite_or_zero(self.tc_min),
+            tc_max: self.tc_max,
+            fallen: false,
+            fall: None,
+            comparison_fall: None,
+            peak_torque,
+            peak_torque_joint: self.peak_tau.clone(),
+            peak_requested_torque: Vec::new(),
+            saturated_fraction: Vec::new(),
+            effort_limit: limits.to_vec(),
+            torque_margin: self
+                .peak_tau
+                .iter()
+                .zip(limits)
+                .map(|(p, l)| if l.is_finite() { 1.0 - p / l } else { 1.0 })
+                .collect(),
+            peak_friction: self.peak_friction,
+            min_reaction_y: finite_or_zero(self.min_reaction_y),
+            friction_margin: friction.map(|mu| mu - self.peak_friction),
+            gv_min_abs: finite_or_zero(self.gv_min_abs),
+            final_cx: self.final_cx,
+            segments,
+            warnings: Vec::new(),
+            duration: self.last_t,
+            loop_residual: 0.0,
+            interrupted: false,
+        }
+    }
 }
 
 /// A closed-loop run in progress: [`Experiment::new`], then [`Experiment::step`] until it returns
@@ -529,6 +684,21 @@ pub struct Experiment {
     next_switch: usize,
     switch_times: Vec<Real>,
     trace: Trace,
+    store: TraceStore,
+    /// Of the recorded rows, every `stride`-th is stored ([`TraceStore::Decimated`]).
+    stride: usize,
+    /// The row being recorded, and whether the last step (or [`Experiment::record_final`])
+    /// recorded one.
+    row: Vec<Real>,
+    row_ready: bool,
+    /// The step index at which the final sample was recorded.
+    final_at: Option<usize>,
+    stats: Stats,
+    /// The run without feed-forward, stepped in lockstep (column `y2o`).
+    comparison: Option<Box<Experiment>>,
+    /// y2 of the last recorded row (what the comparison hands to the main run).
+    last_y2: Real,
+    interrupted: bool,
     cols: Cols,
     fall: Option<Fall>,
     warnings: Vec<Warning>,
@@ -541,8 +711,14 @@ pub struct Experiment {
 }
 
 impl Experiment {
-    /// Checks the spec and allocates every buffer of the run.
+    /// Checks the spec and allocates every buffer of the run, keeping every recorded row in
+    /// memory ([`TraceStore::Full`]).
     pub fn new(spec: ExperimentSpec) -> Result<Self> {
+        Self::with_store(spec, TraceStore::Full)
+    }
+
+    /// Like [`Experiment::new`], keeping as much of the trace in memory as `store` says.
+    pub fn with_store(spec: ExperimentSpec, store: TraceStore) -> Result<Self> {
         let model = &spec.model;
         let n = model.nv();
         let invalid = |what, reason: String| Err(Error::ExperimentSetting { what, reason });
@@ -639,7 +815,24 @@ impl Experiment {
         let controller = Controller::new(system, settings)?;
         let steps = (spec.duration / spec.dt - 1e-9).ceil().max(0.0) as usize;
         let every = spec.record_every.max(1);
-        let rows = steps / every + 2;
+        let rows = match store {
+            TraceStore::Full => steps / every + 2,
+            TraceStore::Decimated { max_rows } => {
+                if max_rows < 2 {
+                    return invalid("trace store", format!("keep at least 2 rows, not {max_rows}"));
+                }
+                max_rows + 1
+            }
+            TraceStore::None => 0,
+        };
+        let comparison = if spec.compare_without_feedforward {
+            let mut c = spec.clone();
+            c.compare_without_feedforward = false;
+            c.settings.feedforward = FeedForward::None;
+            Some(Box::new(Experiment::with_store(c, TraceStore::None)?))
+        } else {
+            None
+        };
 
         let mut names: Vec<String> = Vec::new();
         fn add(names: &mut Vec<String>, s: &str) -> usize {
@@ -649,6 +842,7 @@ impl Experiment {
         let t = add(&mut names, "t");
         let y2c = add(&mut names, "y2c");
         let y2 = add(&mut names, "y2");
+        let y2o = comparison.is_some().then(|| add(&mut names, "y2o"));
         let y3c = add(&mut names, "y3c");
         let y3 = add(&mut names, "y3");
         for k in 2..na {
@@ -677,8 +871,23 @@ impl Experiment {
         let friction = add(&mut names, "friction");
         let cx = add(&mut names, "c_x");
         let l = add(&mut names, "L");
-        let cols = Cols { t, y2c, y2, y3c, y3, q, tc, y1, y1dot, gv_y2, gv, tau, rx, ry, friction, cx, l };
-        let columns = names.iter().map(|_| Vec::with_capacity(rows)).collect();
+        let cols =
+            Cols { t, y2c, y2, y2o, y3c, y3, q, tc, y1, y1dot, gv_y2, gv, tau, rx, ry, friction, cx, l };
+        let mut columns: Vec<Vec<Real>> = Vec::with_capacity(names.len());
+        for _ in &names {
+            let mut c = Vec::new();
+            // a whole run's rows may not fit in memory: say so instead of aborting
+            c.try_reserve_exact(rows).map_err(|_| Error::ExperimentSetting {
+                what: "trace",
+                reason: format!(
+                    "keeping all {rows} rows of {} columns in memory needs {:.1} GB; record fewer rows (record_every) or keep a decimated trace",
+                    names.len(),
+                    (rows * names.len() * 8) as Real / 1e9
+                ),
+            })?;
+            columns.push(c);
+        }
+        let row = vec![0.0; names.len()];
 
         let z = || vec![0.0; n];
         // the plant; a looped mechanism's initial state assembled onto its constraints
@@ -718,6 +927,15 @@ impl Experiment {
             next_switch: 0,
             switch_times: Vec::with_capacity(spec.schedule.len()),
             trace: Trace { names, columns },
+            store,
+            stride: 1,
+            row,
+            row_ready: false,
+            final_at: None,
+            stats: Stats::new(na, spec.schedule.len()),
+            comparison,
+            last_y2: 0.0,
+            interrupted: false,
             cols,
             fall: None,
             warnings: Vec::new(),
@@ -828,8 +1046,9 @@ impl Experiment {
         }
     }
 
-    /// Records the row at the start of a step (after stage 0) and checks for a fall.
-    fn record(&mut self, t: Real, record: bool) {
+    /// Records the row at the start of a step (after stage 0) and checks for a fall; `last`:
+    /// the run's final sample.
+    fn record(&mut self, t: Real, record: bool, last: bool) {
         let model = &self.spec.model;
         let n = model.nv();
         // the plant's support reaction: the force across the support joint at the stage-0
@@ -887,41 +1106,82 @@ impl Experiment {
         let pg = self.controller.system().gains();
         let na = self.act.len();
         let c = self.cols;
-        let cols = &mut self.trace.columns;
-        cols[c.t].push(t);
-        cols[c.y2c].push(self.reference.y2[0]);
+        let row = &mut self.row;
+        row[c.t] = t;
+        row[c.y2c] = self.reference.y2[0];
         for (k, &i) in self.act.iter().enumerate() {
             self.qa_tmp[k] = self.q[i];
         }
         self.controller.mapping().y_from_qa(&self.qa_tmp, &mut self.y_tmp);
-        cols[c.y2].push(self.y_tmp[0]);
+        row[c.y2] = self.y_tmp[0];
+        self.last_y2 = self.y_tmp[0];
+        if let (Some(k), Some(o)) = (c.y2o, &self.comparison) {
+            row[k] = o.last_y2;
+        }
         if na >= 2 {
-            cols[c.y3c].push(self.reference.y3[0][0]);
-            cols[c.y3].push(self.y_tmp[1]);
+            row[c.y3c] = self.reference.y3[0][0];
+            row[c.y3] = self.y_tmp[1];
             for k in 2..na {
-                cols[c.y3 + 2 * (k - 1) - 1].push(self.reference.y3[k - 1][0]);
-                cols[c.y3 + 2 * (k - 1)].push(self.y_tmp[k]);
+                row[c.y3 + 2 * (k - 1) - 1] = self.reference.y3[k - 1][0];
+                row[c.y3 + 2 * (k - 1)] = self.y_tmp[k];
             }
         } else {
-            cols[c.y3c].push(0.0);
-            cols[c.y3].push(0.0);
+            row[c.y3c] = 0.0;
+            row[c.y3] = 0.0;
         }
-        for k in 0..n {
-            cols[c.q + k].push(self.q[k]);
-        }
-        cols[c.tc].push(pg.tc.real().unwrap_or(0.0));
-        cols[c.y1].push(pg.y1);
-        cols[c.y1dot].push(pg.y1_dot);
-        cols[c.gv_y2].push(pg.gv);
+        row[c.q..c.q + n].copy_from_slice(&self.q);
+        row[c.tc] = pg.tc.real().unwrap_or(0.0);
+        row[c.y1] = pg.y1;
+        row[c.y1dot] = pg.y1_dot;
+        row[c.gv_y2] = pg.gv;
         for k in 0..na {
-            cols[c.gv + k].push(pg.gv_joints[k]);
-            cols[c.tau + k].push(self.tau[self.act[k]]);
+            row[c.gv + k] = pg.gv_joints[k];
+            row[c.tau + k] = self.tau[self.act[k]];
         }
-        cols[c.rx].push(rx);
-        cols[c.ry].push(ry);
-        cols[c.friction].push(if friction.is_finite() { friction } else { 0.0 });
-        cols[c.cx].push(pg.com[0] - pg.support[0]);
-        cols[c.l].push(pg.l);
+        row[c.rx] = rx;
+        row[c.ry] = ry;
+        row[c.friction] = if friction.is_finite() { friction } else { 0.0 };
+        row[c.cx] = pg.com[0] - pg.support[0];
+        row[c.l] = pg.l;
+        self.commit_row(last);
+    }
+
+    /// Takes the row just recorded into the summary and the stored trace. `last`: the run's
+    /// final row, which a decimated store keeps whatever the spacing.
+    fn commit_row(&mut self, last: bool) {
+        self.stats.add(&self.row, &self.cols, self.act.len(), self.switch_times.len());
+        let seen = self.stats.rows - 1;
+        self.row_ready = true;
+        let columns = &mut self.trace.columns;
+        let push = |columns: &mut Vec<Vec<Real>>, row: &[Real]| {
+            for (col, x) in columns.iter_mut().zip(row) {
+                col.push(*x);
+            }
+        };
+        match self.store {
+            TraceStore::None => {}
+            TraceStore::Full => push(columns, &self.row),
+            TraceStore::Decimated { max_rows } => {
+                if !(last || seen.is_multiple_of(self.stride)) {
+                    return;
+                }
+                if columns[0].len() >= max_rows {
+                    // keep the rows at even positions: the spacing doubles
+                    for col in columns.iter_mut() {
+                        let mut k = 0;
+                        col.retain(|_| {
+                            k += 1;
+                            (k - 1) % 2 == 0
+                        });
+                    }
+                    self.stride *= 2;
+                    if !(last || seen.is_multiple_of(self.stride)) {
+                        return;
+                    }
+                }
+                push(columns, &self.row);
+            }
+        }
     }
 
     /// The link shape deepest below the support's height (parry's contact query on every shape
@@ -936,8 +1196,14 @@ impl Experiment {
 
     /// One integration step. Returns false when the run is over (its end or a fall).
     pub fn step(&mut self) -> bool {
-        if self.step_index >= self.steps || (self.fall.is_some() && self.spec.falls.stop) {
+        self.row_ready = false;
+        if self.interrupted || self.step_index >= self.steps || (self.fall.is_some() && self.spec.falls.stop)
+        {
             return false;
+        }
+        // the comparison first: its row at this time is then the one it hands over
+        if let Some(c) = &mut self.comparison {
+            c.step();
         }
         let h = self.spec.dt;
         let t = self.t();
@@ -976,7 +1242,7 @@ impl Experiment {
             });
             return false;
         }
-        self.record(t, self.step_index.is_multiple_of(every));
+        self.record(t, self.step_index.is_multiple_of(every), false);
         let n = self.q.len();
         for (stage, c) in [(1usize, 0.5), (2, 0.5), (3, 1.0)] {
             for k in 0..n {
@@ -1019,58 +1285,73 @@ impl Experiment {
         !(self.fall.is_some() && self.spec.falls.stop) && self.step_index < self.steps
     }
 
-    /// Runs to the end (or the fall).
+    /// Runs to the end (or the fall, or an [`Experiment::interrupt`]).
     pub fn run(&mut self) {
         while self.step() {}
     }
 
-    /// Records the final sample and computes the summary. Also runs the comparison without
-    /// feed-forward if the spec asks for it (column `y2o`).
-    pub fn finish(mut self) -> Record {
-        // the last state, with the controller evaluated there
+    /// Stops the run early: [`Experiment::step`] returns false from now on, and the summary
+    /// says the run was interrupted. The comparison run stops there too.
+    pub fn interrupt(&mut self) {
+        self.interrupted = true;
+    }
+
+    /// The column names of the trace (the order of [`Experiment::last_row`]).
+    pub fn names(&self) -> &[String] {
+        &self.trace.names
+    }
+
+    /// The row recorded by the last [`Experiment::step`] or [`Experiment::record_final`], if it
+    /// recorded one (every `record_every` steps, and the final sample).
+    pub fn last_row(&self) -> Option<&[Real]> {
+        self.row_ready.then_some(self.row.as_slice())
+    }
+
+    /// Records the final sample (the state where the run stopped, with the controller evaluated
+    /// there), unless the robot fell; again only after further steps. [`Experiment::finish`]
+    /// calls it.
+    pub fn record_final(&mut self) {
+        self.row_ready = false;
+        if self.final_at == Some(self.step_index) {
+            return;
+        }
+        self.final_at = Some(self.step_index);
+        if let Some(c) = &mut self.comparison
+            && c.step_index == self.step_index
+        {
+            c.record_final();
+        }
         if self.fall.is_none() || !self.spec.falls.stop {
             let t = self.t();
             let every = self.spec.record_every.max(1);
             if self.stage(0, t, false, true).is_ok() && self.step_index.is_multiple_of(every) {
-                self.record(t, true);
+                self.record(t, true, true);
             }
         }
-        let mut comparison_fall = None;
-        if self.spec.compare_without_feedforward {
-            let mut spec = self.spec.clone();
-            spec.compare_without_feedforward = false;
-            spec.settings.feedforward = FeedForward::None;
-            let y2o = match Experiment::new(spec) {
-                Ok(mut e) => {
-                    e.run();
-                    let r = e.finish();
-                    comparison_fall = r.summary.fall.clone();
-                    r.trace.column("y2").map(|c| c.to_vec()).unwrap_or_default()
-                }
-                Err(_) => Vec::new(),
-            };
-            let len = self.trace.len();
-            let mut col: Vec<Real> = y2o.into_iter().take(len).collect();
-            let last = col.last().copied().unwrap_or(0.0);
-            col.resize(len, last);
-            let at = self.cols.y2 + 1;
-            self.trace.names.insert(at, "y2o".into());
-            self.trace.columns.insert(at, col);
-        }
+    }
+
+    /// Records the final sample and computes the summary. A comparison run without feed-forward
+    /// that the main run's fall cut short is run to its own end first (for its fall), unless the
+    /// run was interrupted.
+    pub fn finish(mut self) -> Record {
+        self.record_final();
+        let comparison_fall = self.comparison.take().and_then(|mut c| {
+            if !self.interrupted {
+                c.run();
+                c.record_final();
+            }
+            c.fall
+        });
         let samples = self.samples.max(1) as Real;
-        let saturated_fraction: Vec<Real> = self.saturated.iter().map(|&k| k as Real / samples).collect();
-        let mut summary = summarize(
-            &self.trace,
-            &self.switch_times,
-            &self.limits,
-            self.spec.falls.friction,
-            self.fall.clone(),
-            comparison_fall,
-            std::mem::take(&mut self.warnings),
-        );
+        let mut summary = self.stats.summary(&self.switch_times, &self.limits, self.spec.falls.friction);
+        summary.fallen = self.fall.is_some();
+        summary.fall = self.fall.clone();
+        summary.comparison_fall = comparison_fall;
+        summary.warnings = std::mem::take(&mut self.warnings);
         summary.peak_requested_torque = self.peak_requested.clone();
         summary.loop_residual = self.plant.max_residual();
-        summary.saturated_fraction = saturated_fraction;
+        summary.saturated_fraction = self.saturated.iter().map(|&k| k as Real / samples).collect();
+        summary.interrupted = self.interrupted;
         Record { trace: self.trace, summary, switch_times: self.switch_times }
     }
 }
@@ -1119,96 +1400,6 @@ pub fn run(spec: ExperimentSpec) -> Result<Record> {
     let mut e = Experiment::new(spec)?;
     e.run();
     Ok(e.finish())
-}
-
-fn summarize(
-    trace: &Trace,
-    switches: &[Real],
-    limits: &[Real],
-    friction: Option<Real>,
-    fall: Option<Fall>,
-    comparison_fall: Option<Fall>,
-    warnings: Vec<Warning>,
-) -> Summary {
-    let col = |n: &str| trace.column(n).unwrap_or(&[]);
-    let t = col("t");
-    let tc = col("Tc");
-    let (mut tc_min, mut tc_max) = (Real::INFINITY, 0.0 as Real);
-    for &x in tc.iter().filter(|x| **x > 0.0) {
-        tc_min = tc_min.min(x);
-        tc_max = tc_max.max(x);
-    }
-    if !tc_min.is_finite() {
-        tc_min = 0.0;
-    }
-    let tau_cols: Vec<&[Real]> = trace
-        .names
-        .iter()
-        .zip(&trace.columns)
-        .filter(|(n, _)| n.starts_with("tau_"))
-        .map(|(_, c)| c.as_slice())
-        .collect();
-    let peak_torque_joint: Vec<Real> =
-        tau_cols.iter().map(|c| c.iter().fold(0.0, |a: Real, x| a.max(x.abs()))).collect();
-    let peak_torque = peak_torque_joint.iter().fold(0.0, |a: Real, x| a.max(*x));
-    let torque_margin = peak_torque_joint
-        .iter()
-        .zip(limits)
-        .map(|(p, l)| if l.is_finite() { 1.0 - p / l } else { 1.0 })
-        .collect();
-    let peak_friction = col("friction").iter().fold(0.0, |a: Real, x| a.max(*x));
-    let min_reaction_y = col("reaction_y").iter().fold(Real::INFINITY, |a, x| a.min(*x));
-    let gv = col("Gv_y2");
-    let gv_min_abs = gv.iter().fold(Real::INFINITY, |a, x| a.min(x.abs()));
-    let (y2, y2c, y1) = (col("y2"), col("y2c"), col("Y1"));
-    let y2o = trace.column("y2o");
-    let mut segments = Vec::new();
-    if !t.is_empty() {
-        let t_end_run = *t.last().unwrap_or(&0.0);
-        let mut bounds = vec![t[0]];
-        bounds.extend(switches.iter().copied().filter(|s| *s > t[0] && *s <= t_end_run));
-        bounds.push(Real::INFINITY);
-        for w in bounds.windows(2) {
-            let idx: Vec<usize> =
-                (0..t.len()).filter(|&k| t[k] >= w[0] - 1e-12 && t[k] < w[1] - 1e-12).collect();
-            if idx.is_empty() {
-                continue;
-            }
-            let err = |y: &[Real]| idx.iter().fold(0.0, |a: Real, &k| a.max((y[k] - y2c[k]).abs()));
-            segments.push(SegmentSummary {
-                t_start: t[idx[0]],
-                t_end: if w[1].is_finite() { w[1] } else { t_end_run },
-                y1_min: idx.iter().fold(Real::INFINITY, |a, &k| a.min(y1[k])),
-                y1_max: idx.iter().fold(Real::NEG_INFINITY, |a, &k| a.max(y1[k])),
-                y1_start: y1[idx[0]],
-                max_tracking_error: err(y2),
-                max_tracking_error_without_feedforward: y2o.map(err),
-                gv_min_abs: idx.iter().fold(Real::INFINITY, |a, &k| a.min(gv[k].abs())),
-            });
-        }
-    }
-    Summary {
-        tc_min,
-        tc_max,
-        fallen: fall.is_some(),
-        fall,
-        comparison_fall,
-        peak_torque,
-        peak_torque_joint,
-        peak_requested_torque: Vec::new(),
-        saturated_fraction: Vec::new(),
-        effort_limit: limits.to_vec(),
-        torque_margin,
-        peak_friction,
-        min_reaction_y: if min_reaction_y.is_finite() { min_reaction_y } else { 0.0 },
-        friction_margin: friction.map(|mu| mu - peak_friction),
-        gv_min_abs: if gv_min_abs.is_finite() { gv_min_abs } else { 0.0 },
-        final_cx: col("c_x").last().copied().unwrap_or(0.0),
-        segments,
-        warnings,
-        duration: t.last().copied().unwrap_or(0.0),
-        loop_residual: 0.0,
-    }
 }
 
 /// The column of a trace restricted to `t in [t0, t1]`.
