@@ -7,5 +7,6 @@
 pub use planar_balance as balance;
 pub use planar_multibody as multibody;
 
+pub mod output;
 pub mod report;
 pub mod scenario;

@@ -31,15 +31,15 @@ fn main() -> ExitCode {
     let result = match cli.command {
         None => cli::simulate::run(cli::simulate::Args::default()),
         Some(Command::Simulate(a)) => cli::simulate::run(a),
-        Some(Command::Inspect(a)) => cli::inspect::run(a),
-        Some(Command::Dynamics(a)) => cli::dynamics::run(a),
-        Some(Command::Balance(a)) => cli::balance::run(*a),
+        Some(Command::Inspect(a)) => cli::inspect::run(a).map_err(cli::Failure::from),
+        Some(Command::Dynamics(a)) => cli::dynamics::run(a).map_err(cli::Failure::from),
+        Some(Command::Balance(a)) => cli::balance::run(*a).map_err(cli::Failure::from),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) => {
-            eprintln!("planar: {e}");
-            ExitCode::from(2)
+        Err(f) => {
+            cli::err(&format!("planar: {}", f.message));
+            ExitCode::from(f.code)
         }
     }
 }

@@ -8,8 +8,14 @@
 //! and encoded with the `gif` crate: stick figure (links between joints, frames and loop
 //! joints), centre of mass (red, with its vertical projection) and the support reaction (green
 //! arrow; the robot's weight is drawn as 40% of the view's height).
+//!
+//! Any finite trace renders in bounded time: a plot's range is computed without overflow and
+//! its series are clipped to it; the GIF's segments are clipped to the canvas before they are
+//! rasterised, its discs are at most the canvas's size, and a long run becomes a time-lapse of
+//! at most [`MAX_GIF_FRAMES`] frames. The JSON summary holds no `null`: a quantity that does not
+//! exist (no fall, no effort limit) is left out.
 
-use crate::balance::experiment::{Record, Summary, Trace};
+use crate::balance::experiment::{Summary, Trace};
 use crate::multibody::{Data, Model, Real, forward_kinematics};
 use plotters::prelude::*;
 use std::io::Write;
@@ -42,17 +48,31 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> ReportError + '_ {
     move |e| ReportError::Io { path: path.display().to_string(), message: e.to_string() }
 }
 
+/// Writes the CSV header row.
+pub fn write_csv_header<W: Write>(names: &[String], mut w: W) -> std::io::Result<()> {
+    writeln!(w, "{}", names.join(","))
+}
+
+/// Writes one CSV row (values in the shortest form that reads back exactly).
+pub fn write_csv_row<W: Write>(row: &[Real], mut w: W) -> std::io::Result<()> {
+    for (j, x) in row.iter().enumerate() {
+        if j > 0 {
+            w.write_all(b",")?;
+        }
+        write!(w, "{x}")?;
+    }
+    w.write_all(b"\n")
+}
+
 /// Writes the trace as CSV with a header row.
 pub fn write_csv<W: Write>(trace: &Trace, mut w: W) -> std::io::Result<()> {
-    writeln!(w, "{}", trace.names.join(","))?;
+    write_csv_header(&trace.names, &mut w)?;
+    let mut row = vec![0.0; trace.columns.len()];
     for k in 0..trace.len() {
-        for (j, c) in trace.columns.iter().enumerate() {
-            if j > 0 {
-                w.write_all(b",")?;
-            }
-            write!(w, "{}", c[k])?;
+        for (x, c) in row.iter_mut().zip(&trace.columns) {
+            *x = c[k];
         }
-        w.write_all(b"\n")?;
+        write_csv_row(&row, &mut w)?;
     }
     Ok(())
 }
@@ -65,56 +85,83 @@ pub fn save_csv(trace: &Trace, path: &Path) -> Result<(), ReportError> {
     w.flush().map_err(io_err(path))
 }
 
-fn finite(x: Real) -> serde_json::Value {
-    if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null }
-}
-
-/// The summary as JSON: `tc_min`, `tc_max`, `fallen`, `fall_time` (null if none),
-/// `fall_reason`, `peak_torque`, `peak_friction`, `segments` (`t_start`, `t_end`, `y1_min`,
-/// `y1_max`, `y1_start`, `max_tracking_error`, ...), the margins and the warnings. Infinite
-/// limits are written as null.
+/// The summary as JSON: `scenario`, `interrupted`, `tc_min`, `tc_max`, `fallen` and, after a
+/// fall, `fall_time`, `fall_reason`, `fall_gv_y2`; `actuated_joints` and per actuated joint (in
+/// that order) `peak_torque_joint`, `peak_requested_torque`, `saturated_fraction`,
+/// `torque_margin`; `effort_limit` (joint name -> limit, for the limited joints only),
+/// `peak_torque`, `peak_friction`, `friction_margin` (with a friction coefficient),
+/// `min_reaction_y`, `gv_min_abs`, `final_cx`, `duration`, `loop_residual`, `segments`
+/// (`t_start`, `t_end`, `y1_min`, `y1_max`, `y1_start`, `max_tracking_error`,
+/// `max_tracking_error_without_feedforward` with the comparison run, `gv_min_abs`) and
+/// `warnings`. No value is `null`: what does not exist is left out.
 pub fn summary_json(s: &Summary, name: &str) -> serde_json::Value {
-    let fall = s.fall.as_ref();
-    serde_json::json!({
+    use serde_json::{Value, json};
+    let mut v = json!({
         "scenario": name,
+        "interrupted": s.interrupted,
         "tc_min": s.tc_min,
         "tc_max": s.tc_max,
         "fallen": s.fallen,
-        "fall_time": fall.map(|f| f.t),
-        "fall_reason": fall.map(|f| f.kind.to_string()),
-        "fall_gv_y2": fall.map(|f| f.gv_y2),
-        "comparison_fall_time": s.comparison_fall.as_ref().map(|f| f.t),
+        "actuated_joints": s.actuated_joints,
         "peak_torque": s.peak_torque,
         "peak_torque_joint": s.peak_torque_joint,
         "peak_requested_torque": s.peak_requested_torque,
         "saturated_fraction": s.saturated_fraction,
-        "effort_limit": s.effort_limit.iter().map(|x| finite(*x)).collect::<Vec<_>>(),
+        "effort_limit": s
+            .actuated_joints
+            .iter()
+            .zip(&s.effort_limit)
+            .filter(|(_, e)| e.is_finite())
+            .map(|(j, e)| (j.clone(), json!(e)))
+            .collect::<serde_json::Map<String, Value>>(),
         "torque_margin": s.torque_margin,
         "peak_friction": s.peak_friction,
-        "friction_margin": s.friction_margin,
         "min_reaction_y": s.min_reaction_y,
         "gv_min_abs": s.gv_min_abs,
         "final_cx": s.final_cx,
         "duration": s.duration,
         "loop_residual": s.loop_residual,
-        "segments": s.segments.iter().map(|g| serde_json::json!({
-            "t_start": g.t_start,
-            "t_end": g.t_end,
-            "y1_min": g.y1_min,
-            "y1_max": g.y1_max,
-            "y1_start": g.y1_start,
-            "max_tracking_error": g.max_tracking_error,
-            "max_tracking_error_without_feedforward": g.max_tracking_error_without_feedforward,
-            "gv_min_abs": g.gv_min_abs,
-        })).collect::<Vec<_>>(),
-        "warnings": s.warnings.iter().map(|w| serde_json::json!({"t": w.t, "message": w.message})).collect::<Vec<_>>(),
-    })
+        "segments": s.segments.iter().map(|g| {
+            let mut seg = json!({
+                "t_start": g.t_start,
+                "t_end": g.t_end,
+                "y1_min": g.y1_min,
+                "y1_max": g.y1_max,
+                "y1_start": g.y1_start,
+                "max_tracking_error": g.max_tracking_error,
+                "gv_min_abs": g.gv_min_abs,
+            });
+            if let Some(e) = g.max_tracking_error_without_feedforward {
+                seg["max_tracking_error_without_feedforward"] = json!(e);
+            }
+            seg
+        }).collect::<Vec<_>>(),
+        "warnings": s.warnings.iter().map(|w| json!({"t": w.t, "message": w.message})).collect::<Vec<_>>(),
+    });
+    if let Some(f) = &s.fall {
+        v["fall_time"] = json!(f.t);
+        v["fall_reason"] = json!(f.kind.to_string());
+        if f.gv_y2.is_finite() {
+            v["fall_gv_y2"] = json!(f.gv_y2);
+        }
+    }
+    if let Some(f) = &s.comparison_fall {
+        v["comparison_fall_time"] = json!(f.t);
+    }
+    if let Some(m) = s.friction_margin {
+        v["friction_margin"] = json!(m);
+    }
+    v
+}
+
+/// The summary's JSON text (pretty, with a final newline).
+pub fn summary_text(s: &Summary, name: &str) -> String {
+    serde_json::to_string_pretty(&summary_json(s, name)).expect("a JSON value serialises") + "\n"
 }
 
 /// Writes `summary.json`.
 pub fn save_summary(s: &Summary, name: &str, path: &Path) -> Result<(), ReportError> {
-    let text = serde_json::to_string_pretty(&summary_json(s, name)).expect("a JSON value serialises");
-    std::fs::write(path, text + "\n").map_err(io_err(path))
+    std::fs::write(path, summary_text(s, name)).map_err(io_err(path))
 }
 
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
@@ -145,6 +192,18 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(100, 100, 100),
 ];
 
+/// A plot range around `[lo, hi]` (finite, `lo <= hi`) with `pad` of its width on each side,
+/// computed in halves so that it never overflows, and never narrower than the round-off of its
+/// centre (a constant series gets a range of its own).
+fn padded_range(lo: Real, hi: Real, pad: Real) -> (Real, Real) {
+    let lim = Real::MAX / 4.0;
+    let (lo, hi) = (lo.clamp(-lim, lim), hi.clamp(-lim, lim));
+    let mid = 0.5 * lo + 0.5 * hi;
+    let half = (0.5 * hi - 0.5 * lo) * (1.0 + 2.0 * pad);
+    let half = half.max(1e-9).max(1e-6 * mid.abs()).min(lim);
+    (mid - half, mid + half)
+}
+
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     t: &[Real],
@@ -153,8 +212,9 @@ fn draw_panel<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let t0 = t.first().copied().unwrap_or(0.0);
-    let t1 = t.last().copied().unwrap_or(1.0).max(t0 + 1e-9);
+    let t0 = t.first().copied().filter(|x| x.is_finite()).unwrap_or(0.0);
+    let t1 = t.last().copied().filter(|x| x.is_finite()).unwrap_or(1.0);
+    let (t0, t1) = padded_range(t0, t1, 0.0);
     let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
     for (_, y, _) in &p.series {
         for &v in y.iter().filter(|v| v.is_finite()) {
@@ -165,8 +225,7 @@ where
     if !lo.is_finite() {
         (lo, hi) = (0.0, 1.0);
     }
-    let pad = 0.06 * (hi - lo).max(1e-9);
-    let (lo, hi) = (lo - pad, hi + pad);
+    let (lo, hi) = padded_range(lo, hi, 0.06);
     let mut chart = ChartBuilder::on(area)
         .caption(p.title, ("sans-serif", 18))
         .margin(8)
@@ -187,7 +246,11 @@ where
         let color = *color;
         chart
             .draw_series(LineSeries::new(
-                t.iter().zip(y.iter()).step_by(stride).map(|(a, b)| (*a, *b)),
+                t.iter()
+                    .zip(y.iter())
+                    .step_by(stride)
+                    .filter(|(a, b)| a.is_finite() && b.is_finite())
+                    .map(|(a, b)| (*a, b.clamp(lo, hi))),
                 color.stroke_width(2),
             ))
             .map_err(|e| e.to_string())?
@@ -241,37 +304,47 @@ fn panels<'a>(trace: &'a Trace, model: &'a Model) -> Vec<(&'static str, Panel<'a
     ]
 }
 
-/// Writes `fig5a.png` ... `fig5e.png` (800 x 320 each) and `figure5.png` (all five stacked)
-/// into `dir`; returns the paths written.
-pub fn save_plots(trace: &Trace, model: &Model, dir: &Path) -> Result<Vec<std::path::PathBuf>, ReportError> {
+/// The plot files, in the order of the paper's figure 5: (a)-(e) one panel each (800 x 320),
+/// then `figure5.png` with all five stacked (800 x 1400).
+pub const PLOT_NAMES: [&str; 6] = ["fig5a.png", "fig5b.png", "fig5c.png", "fig5d.png", "fig5e.png", "figure5.png"];
+
+/// Writes the plot `name` (one of [`PLOT_NAMES`]) of `trace` at `path`.
+pub fn save_plot(trace: &Trace, model: &Model, name: &str, path: &Path) -> Result<(), ReportError> {
     register_font();
     let t = trace.column("t").unwrap_or(&[]);
     let ps = panels(trace, model);
-    let mut written = Vec::new();
-    for (file, p) in &ps {
-        let path = dir.join(format!("{file}.png"));
-        let perr = |e: String| ReportError::Plot { path: path.display().to_string(), message: e };
-        {
-            let root = BitMapBackend::new(&path, (800, 320)).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
-            draw_panel(&root, t, p).map_err(perr)?;
-            root.present().map_err(|e| perr(e.to_string()))?;
-        }
-        written.push(path);
-    }
-    let path = dir.join("figure5.png");
     let perr = |e: String| ReportError::Plot { path: path.display().to_string(), message: e };
-    {
-        let root = BitMapBackend::new(&path, (800, 1400)).into_drawing_area();
+    if name == "figure5.png" {
+        let root = BitMapBackend::new(path, (800, 1400)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
         for (area, (_, p)) in root.split_evenly((5, 1)).iter().zip(&ps) {
             draw_panel(area, t, p).map_err(perr)?;
         }
-        root.present().map_err(|e| perr(e.to_string()))?;
+        return root.present().map_err(|e| perr(e.to_string()));
     }
-    written.push(path);
+    let (_, p) = ps
+        .iter()
+        .find(|(file, _)| name.strip_suffix(".png") == Some(*file))
+        .ok_or_else(|| perr(format!("no plot named `{name}` (plots: {})", PLOT_NAMES.join(", "))))?;
+    let root = BitMapBackend::new(path, (800, 320)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
+    draw_panel(&root, t, p).map_err(perr)?;
+    root.present().map_err(|e| perr(e.to_string()))
+}
+
+/// Writes every plot of [`PLOT_NAMES`] into `dir`; returns the paths written.
+pub fn save_plots(trace: &Trace, model: &Model, dir: &Path) -> Result<Vec<std::path::PathBuf>, ReportError> {
+    let mut written = Vec::new();
+    for name in PLOT_NAMES {
+        let path = dir.join(name);
+        save_plot(trace, model, name, &path)?;
+        written.push(path);
+    }
     Ok(written)
 }
+
+/// The most frames a GIF has: a longer run becomes a time-lapse.
+pub const MAX_GIF_FRAMES: usize = 1000;
 
 /// An indexed canvas for the GIF.
 struct Canvas {
@@ -286,17 +359,38 @@ impl Canvas {
             self.px[y as usize * self.w + x as usize] = c;
         }
     }
+
+    /// A filled disc; one that lies off the canvas is skipped, and the radius is at most the
+    /// canvas's size.
     fn disc(&mut self, x: f64, y: f64, r: f64, c: u8) {
+        let size = (self.w + self.h) as f64;
+        let r = r.min(size);
+        if !(x.is_finite() && y.is_finite() && r >= 0.0)
+            || x < -r
+            || y < -r
+            || x > self.w as f64 + r
+            || y > self.h as f64 + r
+        {
+            return;
+        }
         let ri = r.ceil() as i64;
+        let (xc, yc) = (x.round() as i64, y.round() as i64);
         for dy in -ri..=ri {
             for dx in -ri..=ri {
                 if (dx * dx + dy * dy) as f64 <= r * r {
-                    self.set(x.round() as i64 + dx, y.round() as i64 + dy, c);
+                    self.set(xc + dx, yc + dy, c);
                 }
             }
         }
     }
+
+    /// A thick segment, clipped to the canvas (with a margin of its width) first, so that its
+    /// cost is bounded by the canvas's size whatever its end points.
     fn line(&mut self, a: (f64, f64), b: (f64, f64), width: f64, c: u8) {
+        let m = width;
+        let Some((a, b)) = clip_segment(a, b, (-m, -m), (self.w as f64 + m, self.h as f64 + m)) else {
+            return;
+        };
         let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
         let steps = (len.ceil() as usize).max(1);
         for k in 0..=steps {
@@ -306,14 +400,59 @@ impl Canvas {
     }
 }
 
-/// Writes an animated GIF of the robot (stick figure, centre of mass, support reaction) at
-/// `fps` frames per second of simulated time.
-pub fn save_gif(record: &Record, model: &Model, path: &Path, fps: Real) -> Result<(), ReportError> {
-    let trace = &record.trace;
-    let t = trace.column("t").unwrap_or(&[]);
-    if t.is_empty() {
-        return Ok(());
+/// The part of the segment `a`-`b` inside the rectangle `lo`-`hi` (Liang and Barsky's
+/// parametric clipping); `None` when none of it is, or when an end point is not finite.
+fn clip_segment(
+    a: (f64, f64),
+    b: (f64, f64),
+    lo: (f64, f64),
+    hi: (f64, f64),
+) -> Option<((f64, f64), (f64, f64))> {
+    if ![a.0, a.1, b.0, b.1].iter().all(|v| v.is_finite()) {
+        return None;
     }
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    if !(dx.is_finite() && dy.is_finite()) {
+        // end points so far apart that their difference overflows: clip the halves
+        let mid = (0.5 * a.0 + 0.5 * b.0, 0.5 * a.1 + 0.5 * b.1);
+        let first = clip_segment(a, mid, lo, hi);
+        let second = clip_segment(mid, b, lo, hi);
+        return match (first, second) {
+            (Some((p, _)), Some((_, q))) => Some((p, q)),
+            (f, s) => f.or(s),
+        };
+    }
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [(-dx, a.0 - lo.0), (dx, hi.0 - a.0), (-dy, a.1 - lo.1), (dy, hi.1 - a.1)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+        }
+    }
+    (t0 <= t1).then(|| ((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
+}
+
+/// Writes an animated GIF of the robot (stick figure, centre of mass, support reaction) from the
+/// joint angles and support reaction of `trace`, one frame per `1 / fps` s of simulated time
+/// played at `fps` frames per second, or a time-lapse of [`MAX_GIF_FRAMES`] frames for a longer
+/// run.
+pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<(), ReportError> {
+    let perr = |message: String| ReportError::Plot { path: path.display().to_string(), message };
+    if !(fps.is_finite() && fps > 0.0 && fps <= 100.0) {
+        return Err(perr(format!("frame rate {fps} must be in (0, 100] frames per second")));
+    }
+    let t = trace.column("t").unwrap_or(&[]);
+    let (Some(&t_first), Some(&t_last)) = (t.first(), t.last()) else {
+        return Ok(());
+    };
     let joints = model.joint_names_in_order();
     let qcols: Vec<&[Real]> = joints.iter().map(|j| trace.column(j).unwrap_or(&[])).collect();
     let rx = trace.column("reaction_x").unwrap_or(&[]);
@@ -336,14 +475,15 @@ pub fn save_gif(record: &Record, model: &Model, path: &Path, fps: Real) -> Resul
         }
         p
     };
-    // frame times and the view box
-    let dt_frame = 1.0 / fps;
+    // frame times (a time-lapse beyond MAX_GIF_FRAMES) and the view box
+    let span_t = t_last - t_first;
+    let dt_frame = (1.0 / fps).max(span_t / (MAX_GIF_FRAMES - 1) as Real);
     let mut frames_k = Vec::new();
-    let mut next = t[0];
+    let mut next = t_first;
     for (k, &tk) in t.iter().enumerate() {
-        if tk + 1e-9 >= next {
+        if tk + 1e-9 >= next && frames_k.len() < MAX_GIF_FRAMES {
             frames_k.push(k);
-            next += dt_frame;
+            next = t_first + frames_k.len() as Real * dt_frame;
         }
     }
     let (mut x0, mut x1, mut y0, mut y1): (Real, Real, Real, Real) = (-0.1, 0.1, -0.05, 0.1);
@@ -354,19 +494,21 @@ pub fn save_gif(record: &Record, model: &Model, path: &Path, fps: Real) -> Resul
         if forward_kinematics(model, &mut data, &q).is_err() {
             continue;
         }
-        for p in points(&data) {
+        for p in points(&data).into_iter().filter(|p| p[0].is_finite() && p[1].is_finite()) {
             x0 = x0.min(p[0]);
             x1 = x1.max(p[0]);
             y0 = y0.min(p[1]);
             y1 = y1.max(p[1]);
         }
     }
+    // the view in halves, so that a view of any finite size has a finite centre and scale
+    let (cx, cy) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
+    let (half_w, half_h) = (0.5 * x1 - 0.5 * x0, 0.5 * y1 - 0.5 * y0);
     // the support reaction's scale (m per N): the weight as 40% of the view's height
     let weight = model.inertia.iter().map(|i| i.m).sum::<Real>() * model.gravity[1].abs();
-    let arrow = if weight > 0.0 { 0.4 * (y1 - y0) / weight } else { 0.0 };
+    let arrow = if weight > 0.0 && weight.is_finite() { 0.8 * half_h / weight } else { 0.0 };
     let (w, h) = (360usize, 300usize);
-    let span = ((x1 - x0) / w as Real).max((y1 - y0) / h as Real) * 1.15;
-    let (cx, cy) = (0.5 * (x0 + x1), 0.5 * (y0 + y1));
+    let span = (half_w / (0.5 * w as Real)).max(half_h / (0.5 * h as Real)) * 1.15;
     let to_px = |p: [Real; 2]| ((p[0] - cx) / span + w as Real / 2.0, h as Real / 2.0 - (p[1] - cy) / span);
     let palette: [u8; 18] =
         [255, 255, 255, 20, 20, 20, 31, 119, 180, 214, 39, 40, 44, 160, 44, 170, 170, 170];

@@ -355,11 +355,17 @@ struct RawOutput {
     gif: bool,
     #[serde(default)]
     paper_table: bool,
+    #[serde(default = "default_max_trace_mb")]
+    max_trace_mb: Real,
+}
+
+fn default_max_trace_mb() -> Real {
+    1000.0
 }
 
 impl Default for RawOutput {
     fn default() -> Self {
-        RawOutput { dir: None, plots: true, gif: true, paper_table: false }
+        RawOutput { dir: None, plots: true, gif: true, paper_table: false, max_trace_mb: default_max_trace_mb() }
     }
 }
 
@@ -374,6 +380,9 @@ pub struct Outputs {
     pub gif: bool,
     /// Print the table against the paper's section 5 (and run the other dY1/dt reading).
     pub paper_table: bool,
+    /// The largest `trace.csv` a run may write (MB); a run whose trace could be larger is
+    /// refused before it starts.
+    pub max_trace_mb: Real,
 }
 
 /// A parsed, checked scenario.
@@ -401,6 +410,7 @@ impl Scenario {
                 plots: true,
                 gif: true,
                 paper_table: true,
+                max_trace_mb: default_max_trace_mb(),
             },
         }
     }
@@ -794,10 +804,19 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         independent,
     };
     let o = &raw.output;
+    if !(o.max_trace_mb.is_finite() && o.max_trace_mb > 0.0) {
+        return Err(cx.invalid("output.max_trace_mb", format!("must be a positive number of MB, got {}", o.max_trace_mb)));
+    }
     Ok(Scenario {
         name: raw.name.unwrap_or_else(|| "scenario".into()),
         spec,
-        outputs: Outputs { dir: o.dir.clone(), plots: o.plots, gif: o.gif, paper_table: o.paper_table },
+        outputs: Outputs {
+            dir: o.dir.clone(),
+            plots: o.plots,
+            gif: o.gif,
+            paper_table: o.paper_table,
+            max_trace_mb: o.max_trace_mb,
+        },
     })
 }
 

@@ -250,6 +250,11 @@ pub enum FallKind {
     },
     /// The state stopped being finite.
     Diverged,
+    /// A recorded quantity stopped being finite (the row is not recorded).
+    NonFinite {
+        /// The trace column.
+        quantity: String,
+    },
 }
 
 impl std::fmt::Display for FallKind {
@@ -266,6 +271,9 @@ impl std::fmt::Display for FallKind {
             }
             FallKind::Controller { message } => write!(f, "controller failure: {message}"),
             FallKind::Diverged => write!(f, "the simulation diverged"),
+            FallKind::NonFinite { quantity } => {
+                write!(f, "the simulation diverged: `{quantity}` is not finite")
+            }
         }
     }
 }
@@ -345,6 +353,8 @@ pub struct SegmentSummary {
 /// The numbers of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Summary {
+    /// The actuated joints, in the order of the per-joint vectors below.
+    pub actuated_joints: Vec<String>,
     /// Smallest real Tc (s).
     pub tc_min: Real,
     /// Largest real Tc (s).
@@ -386,6 +396,8 @@ pub struct Summary {
     /// Largest loop-closure residual `max |phi(q)|` after the plant's projections (0 for a
     /// tree).
     pub loop_residual: Real,
+    /// Number of recorded rows (samples) of the run, whether or not the trace kept them.
+    pub rows: usize,
     /// Whether the run was stopped early by [`Experiment::interrupt`] (the numbers cover the
     /// part that ran).
     pub interrupted: bool,
@@ -622,6 +634,7 @@ impl Stats {
             .collect();
         let peak_torque = self.peak_tau.iter().fold(0.0, |a: Real, x| a.max(*x));
         Summary {
+            actuated_joints: Vec::new(),
             tc_min: finite_or_zero(self.tc_min),
             tc_max: self.tc_max,
             fallen: false,
@@ -647,6 +660,7 @@ impl Stats {
             warnings: Vec::new(),
             duration: self.last_t,
             loop_residual: 0.0,
+            rows: self.rows,
             interrupted: false,
         }
     }
@@ -1143,6 +1157,14 @@ impl Experiment {
         row[c.friction] = if friction.is_finite() { friction } else { 0.0 };
         row[c.cx] = pg.com[0] - pg.support[0];
         row[c.l] = pg.l;
+        // a trace never holds a non-finite number: the run ends there instead
+        if let Some(k) = row.iter().position(|x| !x.is_finite()) {
+            if self.fall.is_none() {
+                let quantity = self.trace.names[k].clone();
+                self.fall = Some(Fall { t, kind: FallKind::NonFinite { quantity }, gv_y2: pg.gv });
+            }
+            return;
+        }
         self.commit_row(last);
     }
 
@@ -1352,6 +1374,8 @@ impl Experiment {
         summary.loop_residual = self.plant.max_residual();
         summary.saturated_fraction = self.saturated.iter().map(|&k| k as Real / samples).collect();
         summary.interrupted = self.interrupted;
+        let joints = self.spec.model.joint_names_in_order();
+        summary.actuated_joints = self.act.iter().map(|&i| joints[i].clone()).collect();
         Record { trace: self.trace, summary, switch_times: self.switch_times }
     }
 }
