@@ -87,7 +87,7 @@ pub fn check_dir(path: &Path) -> Result<(), OutputError> {
                 };
             }
             Ok(_) => return Err(bad(format!("{} exists and is not a directory", d.display()))),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Err(e) if matches!(e.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory) => {
                 p = d.parent().filter(|q| !q.as_os_str().is_empty());
             }
             Err(e) => return Err(bad(format!("{}: {e}", d.display()))),

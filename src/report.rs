@@ -638,3 +638,105 @@ pub fn paper_table(runs: &[(&str, &Summary)]) -> String {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segments_are_clipped_to_the_rectangle() {
+        let (lo, hi) = ((0.0, 0.0), (10.0, 10.0));
+        // inside: unchanged
+        assert_eq!(clip_segment((1.0, 2.0), (3.0, 4.0), lo, hi), Some(((1.0, 2.0), (3.0, 4.0))));
+        // across: cut at the edges, on the same line
+        let ((ax, ay), (bx, by)) = clip_segment((-10.0, 5.0), (20.0, 5.0), lo, hi).unwrap();
+        assert_eq!((ax, ay, bx, by), (0.0, 5.0, 10.0, 5.0));
+        // a diagonal from far outside to the centre enters at the corner
+        let ((ax, ay), _) = clip_segment((-1e30, -1e30), (5.0, 5.0), lo, hi).unwrap();
+        assert!(ax.abs() < 1e-12 && ay.abs() < 1e-12, "{ax} {ay}");
+        // outside, parallel to an edge or beside the rectangle: nothing
+        assert_eq!(clip_segment((-5.0, -1.0), (20.0, -1.0), lo, hi), None);
+        assert_eq!(clip_segment((11.0, 0.0), (20.0, 10.0), lo, hi), None);
+        // end points whose difference overflows, and non-finite ones
+        let ((ax, _), (bx, _)) = clip_segment((-Real::MAX, 5.0), (Real::MAX, 5.0), lo, hi).unwrap();
+        assert_eq!((ax, bx), (0.0, 10.0));
+        assert_eq!(clip_segment((Real::NAN, 0.0), (1.0, 1.0), lo, hi), None);
+        assert_eq!(clip_segment((0.0, 0.0), (Real::INFINITY, 1.0), lo, hi), None);
+    }
+
+    #[test]
+    fn plot_ranges_never_overflow_nor_vanish() {
+        assert_eq!(padded_range(0.0, 10.0, 0.0), (0.0, 10.0));
+        let (a, b) = padded_range(0.0, 10.0, 0.05);
+        assert!((a + 0.5).abs() < 1e-12 && (b - 10.5).abs() < 1e-12);
+        for (lo, hi) in [(-Real::MAX, Real::MAX), (1e300, 1e300), (-1e-300, 1e-300), (5.0, 5.0), (-1e20, 1e20)] {
+            let (a, b) = padded_range(lo, hi, 0.06);
+            assert!(a.is_finite() && b.is_finite() && a < b, "{lo} {hi}: {a} {b}");
+            assert!(a <= lo.max(-Real::MAX / 4.0) && b >= hi.min(Real::MAX / 4.0), "{lo} {hi}: {a} {b}");
+        }
+    }
+
+    /// A trace of the double pendulum with the given joint angles and reactions.
+    fn trace(model: &Model, rows: &[[Real; 4]]) -> Trace {
+        let joints = model.joint_names_in_order();
+        let mut names = vec!["t".to_string()];
+        names.extend(joints.iter().cloned());
+        names.extend(["reaction_x".to_string(), "reaction_y".to_string(), "Y1".to_string()]);
+        let mut columns = vec![Vec::new(); names.len()];
+        for (k, r) in rows.iter().enumerate() {
+            columns[0].push(k as Real * 0.05);
+            columns[1].push(r[0]);
+            columns[2].push(r[1]);
+            columns[3].push(r[2]);
+            columns[4].push(r[3]);
+            columns[5].push(r[3]);
+        }
+        Trace { names, columns }
+    }
+
+    #[test]
+    fn any_finite_trace_renders() {
+        let model = crate::multibody::models::double_pendulum();
+        let dir = std::env::temp_dir().join(format!("planar-render-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // reactions of 1e300 N (an arrow 1e300 m long), angles near the sine kernel's range,
+        // values at the extremes of f64 in the plotted columns
+        let rows = [
+            [0.1, -0.2, -3e20, 1e300],
+            [1e9, -1e9, Real::MAX, -Real::MAX],
+            [0.0, 0.0, 1e-300, -1e-300],
+            [0.3, 0.1, 0.0, 5.0],
+        ];
+        let t = trace(&model, &rows);
+        save_gif(&t, &model, &dir.join("a.gif"), 20.0).unwrap();
+        let mut dec = gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("a.gif")).unwrap()).unwrap();
+        let mut frames = 0;
+        while dec.read_next_frame().unwrap().is_some() {
+            frames += 1;
+        }
+        assert_eq!(frames, 4);
+        for name in PLOT_NAMES {
+            save_plot(&t, &model, name, &dir.join(name)).unwrap();
+            assert!(std::fs::metadata(dir.join(name)).unwrap().len() > 1000);
+        }
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_long_run_becomes_a_time_lapse() {
+        let model = crate::multibody::models::double_pendulum();
+        let dir = std::env::temp_dir().join(format!("planar-lapse-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        // 3000 rows 0.05 s apart: 150 s at 20 frames per second would be 3000 frames
+        let rows: Vec<[Real; 4]> = (0..3000).map(|k| [0.001 * k as Real, 0.0, 0.0, 10.0]).collect();
+        save_gif(&trace(&model, &rows), &model, &dir.join("b.gif"), 20.0).unwrap();
+        let mut dec = gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("b.gif")).unwrap()).unwrap();
+        let mut frames = 0;
+        while dec.read_next_frame().unwrap().is_some() {
+            frames += 1;
+        }
+        assert_eq!(frames, MAX_GIF_FRAMES);
+        assert!(save_gif(&trace(&model, &rows), &model, &dir.join("c.gif"), 0.0).is_err());
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

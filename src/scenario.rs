@@ -650,9 +650,9 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         }
         let flat: Vec<Real> = rows.iter().flatten().copied().collect();
         let g = DMatrix::from_row_slice(na, na, &flat);
-        if g.clone().lu().determinant().abs() < 1e-12 {
-            return Err(cx.invalid(key, "G is singular"));
-        }
+        // the controller's own test: a reciprocal condition number, which does not depend on
+        // G's scale (G = 1e-7 I is as regular as I)
+        crate::balance::Mapping::new(g.clone()).map_err(|e| cx.invalid(key, e.to_string()))?;
         Ok(g)
     };
     let g = match &raw.mapping.g {

@@ -170,11 +170,14 @@ fn cli_writes_all_outputs() {
     assert_eq!(csv.lines().count(), 1 + 1501);
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for k in ["tc_min", "tc_max", "fallen", "fall_time", "peak_torque", "peak_friction", "segments"] {
+    for k in ["tc_min", "tc_max", "fallen", "interrupted", "peak_torque", "peak_friction", "segments"] {
         assert!(json.get(k).is_some(), "summary key {k}");
     }
     assert_eq!(json["fallen"], false);
-    assert!(json["fall_time"].is_null());
+    assert_eq!(json["interrupted"], false);
+    // no fall: no fall time, and no null anywhere
+    assert!(json.get("fall_time").is_none());
+    assert!(!serde_json::to_string(&json).unwrap().contains("null"));
     let seg = &json["segments"][0];
     for k in ["t_start", "t_end", "y1_min", "y1_max", "y1_start", "max_tracking_error"] {
         assert!(seg[k].is_number(), "segment key {k}");

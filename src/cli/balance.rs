@@ -84,8 +84,8 @@ pub struct Args {
     /// Rows of G over the actuated joints, `;`-separated (default: the identity).
     #[arg(long = "G", allow_hyphen_values = true)]
     pub g: Option<String>,
-    /// The balance controller's four poles at -P (rad/s).
-    #[arg(long, default_value_t = 7.0)]
+    /// The balance controller's four poles at -P (rad/s; positive).
+    #[arg(long, default_value_t = 7.0, allow_negative_numbers = true)]
     pub p: Real,
     /// The command for y2: `POS,VEL,ACC,JERK` (default: hold the current y2).
     #[arg(long, allow_hyphen_values = true)]
@@ -203,26 +203,47 @@ pub fn run(args: Args) -> super::CliResult {
             reference.y3[k] = [v[0], v[1], v[2]];
         }
     }
+    if !(args.p.is_finite() && args.p > 0.0) {
+        return Err(format!("--p: the poles sit at -P, so P must be positive and finite, got {}", args.p));
+    }
     let mut ctrl = Controller::new(sys, settings).map_err(|e| e.to_string())?;
     let out = ctrl.step(0.0, &q, &qd, &reference).map_err(|e| e.to_string())?.clone();
     let pg = ctrl.system().gains().clone();
     let report = to_json(&model, &support, ctrl.mapping(), &pg, &out, args.p);
+    if let Some(path) = first_non_finite(&report, "") {
+        return Err(format!(
+            "`{path}` is not finite: the state is beyond what the balance model can be evaluated at"
+        ));
+    }
     if args.json {
         let text = serde_json::to_string_pretty(&report).map_err(|e| e.to_string())?;
-        use std::io::Write;
-        // a closed pipe (`| head`) is not an error of the command
-        let _ = writeln!(std::io::stdout().lock(), "{text}");
+        super::out(&format!("{text}\n"));
     } else {
         print_text(&model, &pg, &out);
     }
     Ok(())
 }
 
-fn tc_value(tc: TimeConstant) -> (Value, &'static str) {
+/// The key path of the first value that is not a finite number (serde_json writes NaN and the
+/// infinities as `null`), if any.
+fn first_non_finite(v: &Value, path: &str) -> Option<String> {
+    match v {
+        Value::Null => Some(path.to_string()),
+        Value::Number(n) => n.as_f64().is_some_and(|x| !x.is_finite()).then(|| path.to_string()),
+        Value::Array(a) => a.iter().enumerate().find_map(|(i, x)| first_non_finite(x, &format!("{path}[{i}]"))),
+        Value::Object(o) => o.iter().find_map(|(k, x)| {
+            first_non_finite(x, &if path.is_empty() { k.clone() } else { format!("{path}.{k}") })
+        }),
+        _ => None,
+    }
+}
+
+/// Tc and its kind; an unbounded Tc has no value (the key is left out).
+fn tc_value(tc: TimeConstant) -> (Option<Real>, &'static str) {
     match tc {
-        TimeConstant::Real(t) => (json!(t), "real"),
-        TimeConstant::Imaginary(t) => (json!(t), "imaginary"),
-        TimeConstant::Unbounded => (Value::Null, "unbounded"),
+        TimeConstant::Real(t) => (Some(t), "real"),
+        TimeConstant::Imaginary(t) => (Some(t), "imaginary"),
+        TimeConstant::Unbounded => (None, "unbounded"),
     }
 }
 
@@ -253,11 +274,15 @@ fn to_json(model: &Model, support: &str, mapping: &Mapping, pg: &PlantGains, out
         "Y1": pg.y1,
         "Y2": pg.y2,
         "Y3": pg.y3,
-        "Tc": tc,
         "Tc_kind": tc_kind,
     });
-    let second = json!({
-        "suggested_p": pg.suggested_p().map(|(a, b)| vec![a, b]),
+    if let Some(t) = tc {
+        first["Tc"] = json!(t);
+    }
+    if let Some((a, b)) = pg.suggested_p() {
+        first["suggested_p"] = json!([a, b]);
+    }
+    let mut second = json!({
         "Gv": pg.gv,
         "Gv_joints": pg.gv_joints,
         "Y1dot": pg.y1_dot,
@@ -276,11 +301,14 @@ fn to_json(model: &Model, support: &str, mapping: &Mapping, pg: &PlantGains, out
             "fx": out.ground.fx,
             "fy": out.ground.fy,
             "moment": out.ground.moment,
-            "friction_needed": if out.ground.friction_needed.is_finite() { json!(out.ground.friction_needed) } else { Value::Null },
             "lifts_off": out.diagnostics.lifts_off,
         },
         "warnings": out.diagnostics.messages(model),
     });
+    // the friction a lifting foot would need is unbounded: left out
+    if out.ground.friction_needed.is_finite() {
+        second["ground_reaction"]["friction_needed"] = json!(out.ground.friction_needed);
+    }
     if let (Value::Object(a), Value::Object(b)) = (&mut first, second) {
         a.extend(b);
     }
@@ -288,6 +316,7 @@ fn to_json(model: &Model, support: &str, mapping: &Mapping, pg: &PlantGains, out
 }
 
 fn print_text(model: &Model, pg: &PlantGains, out: &Output) {
+    use crate::say as println;
     let names = model.joint_names_in_order();
     println!("support joint {}, actuated {}", names[0], names[1..].join(", "));
     println!(

@@ -70,6 +70,22 @@ pub fn parse_vector(flag: &str, s: &str, model: &Model) -> Result<Vec<f64>, Stri
     Ok(v)
 }
 
+/// An error naming the first non-finite entry of a result, with its joint: what a state too
+/// large for double precision gives (`--qd 1e155` squares to infinity in the bias forces).
+fn check_finite(what: &str, values: &[f64], model: &Model) -> Result<(), String> {
+    match values.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(i) => {
+            let joints = model.joint_names_in_order();
+            let at = joints.get(i).map_or(format!("entry {i}"), |j| format!("joint `{j}`"));
+            Err(format!(
+                "{what} is not finite at {at} ({}): the state is beyond what double precision can hold",
+                values[i]
+            ))
+        }
+    }
+}
+
 fn matrix_rows(h: &nalgebra::DMatrix<f64>) -> Vec<Vec<f64>> {
     (0..h.nrows()).map(|r| (0..h.ncols()).map(|c| h[(r, c)]).collect()).collect()
 }
@@ -129,6 +145,16 @@ pub fn run(args: Args) -> super::CliResult {
     let com = center_of_mass(&model, &mut data, &q).map_err(err)?;
     let ke = kinetic_energy(&model, &mut data, &q, &qd).map_err(err)?;
     let pe = potential_energy(&model, &mut data, &q).map_err(err)?;
+    let named = |e: String| format!("{file}: {e}");
+    for (j, col) in h.column_iter().enumerate() {
+        let what = format!("column `{}` of H (joint-space inertia)", model.joint_names_in_order()[j]);
+        check_finite(&what, col.as_slice(), &model).map_err(named)?;
+    }
+    check_finite("C (bias forces)", c.as_slice(), &model).map_err(named)?;
+    check_finite("the gravity torques", g.as_slice(), &model).map_err(named)?;
+    check_finite("the centre of mass", &com, &model).map_err(named)?;
+    check_finite("the kinetic energy", &[ke], &model).map_err(named)?;
+    check_finite("the potential energy", &[pe], &model).map_err(named)?;
     let mut out = json!({
         "joints": model.joint_names_in_order(),
         "q": q,
@@ -143,10 +169,21 @@ pub fn run(args: Args) -> super::CliResult {
     });
     if let Some(qdd) = &qdd {
         let t = rnea(&model, &mut data, &q, &qd, qdd, ExternalForces::None).map_err(err)?;
+        check_finite("tau (inverse dynamics)", t.as_slice(), &model).map_err(named)?;
         out["qdd"] = json!(qdd);
         out["tau"] = json!(t.as_slice());
     }
     if let Some(r) = &looped {
+        check_finite("qdd (constrained forward dynamics)", &r.qdd, &model).map_err(named)?;
+        let forces: Vec<f64> = r
+            .constraint_forces
+            .iter()
+            .flat_map(|(_, f)| [f.n, f.fx, f.fy])
+            .chain(r.coupling_forces.iter().map(|(_, f)| *f))
+            .collect();
+        if forces.iter().any(|x| !x.is_finite()) {
+            return Err(format!("{file}: a loop-closure force is not finite"));
+        }
         out["constraint_residual"] = json!(r.constraint_residual);
         out["velocity_residual"] = json!(r.velocity_residual);
         out["assembled"] = json!(r.assembled);
@@ -168,9 +205,7 @@ pub fn run(args: Args) -> super::CliResult {
         out["qdd"] = json!(r.qdd);
     } else if let Some(tau) = &tau {
         let a = aba(&model, &mut data, &q, &qd, tau, ExternalForces::None).map_err(err)?;
-        if a.iter().any(|x| !x.is_finite()) {
-            return Err(format!("{file}: forward dynamics gave a non-finite qdd"));
-        }
+        check_finite("qdd (forward dynamics)", a.as_slice(), &model).map_err(named)?;
         out["tau"] = json!(tau);
         out["qdd"] = json!(a.as_slice());
     }

@@ -46,7 +46,7 @@ pub struct Args {
     pub out: Option<PathBuf>,
     /// The largest `trace.csv` to write, in MB (default: the scenario's `output.max_trace_mb`,
     /// else 1000); a run whose trace could be larger is refused before it starts.
-    #[arg(long, value_name = "MB")]
+    #[arg(long, value_name = "MB", allow_negative_numbers = true)]
     pub max_trace_mb: Option<f64>,
 }
 
