@@ -102,7 +102,26 @@ fn mapping_commands_and_options() {
 #[test]
 fn bad_input_is_a_clear_error() {
     let (ok, _, err) = run(&["--model", "double-pendulum", "--q", "0", "--qd", "0,0"]);
-    assert!(!ok && err.contains("--q: expected 2 values"), "{err}");
+    assert!(!ok && err.contains("--q: expected 2 values") && err.contains("q1, q2"), "{err}");
+    // a single negative number is an option's value, and a negative P is refused by name
+    let (ok, _, err) = run(&["--model", "double-pendulum", "--q", "0,0", "--qd", "0,0", "--p", "-3"]);
+    assert!(!ok && err.contains("--p") && err.contains("-3") && !err.contains("unexpected argument"), "{err}");
+    // a state beyond double precision names the quantity instead of printing null
+    let (ok, out, err) = run(&["--model", "double-pendulum", "--q", "0,0", "--qd", "1e200,0", "--json"]);
+    assert!(!ok && out.is_empty() && err.contains("finite value in qdd"), "{err}");
+    // a G of any scale is as regular as its shape: 1e-7 I balances like I
+    let (ok, out, err) =
+        run(&["--model", "triple-pendulum", "--q", "0.05,0,0", "--qd", "0,0,0", "--G", "1e-7,0;0,1e-7", "--json"]);
+    assert!(ok, "{err}");
+    let scaled: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let (_, out, _) = run(&["--model", "triple-pendulum", "--q", "0.05,0,0", "--qd", "0,0,0", "--json"]);
+    let unit: serde_json::Value = serde_json::from_str(&out).unwrap();
+    // the torques do not depend on G's scale (to round-off)
+    for k in 0..2 {
+        let (a, b) = (scaled["tau"][k].as_f64().unwrap(), unit["tau"][k].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-12 * b.abs(), "tau[{k}]: {a} vs {b}");
+    }
+    assert!(!out.contains("null"));
     let (ok, _, err) = run(&["--model", "double-pendulum", "--q", "0,0", "--qd", "0,0", "--G", "0"]);
     assert!(!ok && err.contains("singular"), "{err}");
     let (ok, _, err) = run(&["--model", "double-pendulum", "--q", "-1.5707963267948966,0", "--qd", "0,0"]);

@@ -191,3 +191,21 @@ fn model_errors_exit_2_naming_file_and_joint() {
     assert_eq!(code, 2);
     assert!(err.contains(&file) && err.contains("`elbow`") && err.contains("no such joint"), "{err}");
 }
+
+/// A state too large for double precision: the quantity that overflowed is named, exit 2, and
+/// nothing (no `null`) is printed.
+#[test]
+fn non_finite_results_are_errors() {
+    let file = data("triple_pendulum_neg_y.urdf");
+    let (code, out, err) = run(&["dynamics", &file, "--q", "0,0,0", "--qd", "1e155,0,0", "--json"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(out.is_empty(), "{out}");
+    assert!(err.contains("C (bias forces)") && err.contains("joint `q1`") && err.contains(&file), "{err}");
+    let (code, _, err) = run(&["dynamics", &file, "--q", "0,0,0", "--tau", "1e308,-1e308,1e308", "--json"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("not finite"), "{err}");
+    // a finite state prints no null
+    let (code, out, _) = run(&["dynamics", &file, "--q", "0.1,0,0", "--qd", "1,2,3", "--tau", "1,0,0", "--json"]);
+    assert_eq!(code, 0);
+    assert!(!out.contains("null"), "{out}");
+}

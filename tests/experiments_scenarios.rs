@@ -69,6 +69,8 @@ fn invalid_values_name_key_and_line() {
         ("[[mapping.switch]]\nt = 2.0\ng = [[1.0]]\n", "mapping.switch[0].g", 5),
         ("[robot.model_error]\nmass_scale = [1.0, 2.0]\n", "robot.model_error.mass_scale", 4),
         ("[falls]\nfriction = -0.5\n", "falls.friction", 4),
+        ("[output]\nmax_trace_mb = 0.0\n", "output.max_trace_mb", 4),
+        ("[simulation]\nrecord_every = 0\n", "simulation.record_every", 4),
     ];
     for (tail, key, line) in cases {
         match parse(&format!("{HEAD}{tail}")) {
@@ -79,6 +81,9 @@ fn invalid_values_name_key_and_line() {
             other => panic!("{tail}: {other:?}"),
         }
     }
+    // G's regularity does not depend on its scale: 1e-7 I is as good as I
+    let s = parse(&format!("{HEAD}[mapping]\ng = [[1e-7, 0.0], [0.0, 1e-7]]\n")).unwrap();
+    assert_eq!(s.spec.g[(0, 0)], 1e-7);
     // robot-level errors
     let e = parse("[robot]\nmodel = \"quadruped\"\n").unwrap_err();
     assert!(matches!(&e, ScenarioError::Invalid { key, line: 2, .. } if key == "robot.model"), "{e}");

@@ -155,8 +155,13 @@ fn load_model(args: &Args) -> Result<(Model, String), String> {
 pub fn run(args: Args) -> super::CliResult {
     let (model, support) = load_model(&args)?;
     let n = model.nv();
-    let q = sized("q", &args.q, n)?;
-    let qd = sized("qd", &args.qd, n)?;
+    // a vector over the joints: a wrong length lists them
+    let joints = model.joint_names_in_order().join(", ");
+    let over_joints = |what: &str, s: &str| {
+        sized(what, s, n).map_err(|e| format!("{e} (joints, support first: {joints})"))
+    };
+    let q = over_joints("q", &args.q)?;
+    let qd = over_joints("qd", &args.qd)?;
     let na = n.saturating_sub(1);
     let mapping = match &args.g {
         None => Mapping::identity(na.max(1)),
