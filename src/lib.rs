@@ -4,9 +4,13 @@
 //! balance model and controller ([`balance`]).
 #![warn(missing_docs)]
 
+// the command-line modules name this crate `planar`, as the binary does
+extern crate self as planar;
+
 pub use planar_balance as balance;
 pub use planar_multibody as multibody;
 
+pub mod cli;
 pub mod output;
 pub mod report;
 pub mod scenario;

@@ -2,9 +2,8 @@
 //! experiment (the built-in default scenario) and writes its results.
 
 use clap::{Parser, Subcommand};
+use planar::cli;
 use std::process::ExitCode;
-
-mod cli;
 
 /// Planar multibody dynamics and Featherstone's balance controller.
 #[derive(Parser, Debug)]

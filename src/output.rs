@@ -87,7 +87,9 @@ pub fn check_dir(path: &Path) -> Result<(), OutputError> {
                 };
             }
             Ok(_) => return Err(bad(format!("{} exists and is not a directory", d.display()))),
-            Err(e) if matches!(e.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory) => {
+            Err(e)
+                if matches!(e.kind(), std::io::ErrorKind::NotFound | std::io::ErrorKind::NotADirectory) =>
+            {
                 p = d.parent().filter(|q| !q.as_os_str().is_empty());
             }
             Err(e) => return Err(bad(format!("{}: {e}", d.display()))),
@@ -197,7 +199,9 @@ impl OutputDir {
         let target = self.join(name);
         // a leftover at the temporary name (this process's, from an earlier file) goes first
         match std::fs::remove_file(&tmp) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(WriteError::Output(io_at(&tmp)(e))),
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(WriteError::Output(io_at(&tmp)(e)));
+            }
             _ => {}
         }
         if let Err(e) = write(&tmp) {
@@ -243,10 +247,9 @@ impl AtomicFile {
     /// Flushes the file and renames it into place.
     pub fn commit(mut self) -> Result<PathBuf, OutputError> {
         let w = self.w.take().expect("an uncommitted file has its writer");
-        let f = w.into_inner().map_err(|e| OutputError::Io {
-            path: self.tmp.display().to_string(),
-            source: e.into_error(),
-        })?;
+        let f = w
+            .into_inner()
+            .map_err(|e| OutputError::Io { path: self.tmp.display().to_string(), source: e.into_error() })?;
         drop(f);
         std::fs::rename(&self.tmp, &self.target).map_err(io_at(&self.target))?;
         Ok(self.target.clone())

@@ -306,7 +306,8 @@ fn panels<'a>(trace: &'a Trace, model: &'a Model) -> Vec<(&'static str, Panel<'a
 
 /// The plot files, in the order of the paper's figure 5: (a)-(e) one panel each (800 x 320),
 /// then `figure5.png` with all five stacked (800 x 1400).
-pub const PLOT_NAMES: [&str; 6] = ["fig5a.png", "fig5b.png", "fig5c.png", "fig5d.png", "fig5e.png", "figure5.png"];
+pub const PLOT_NAMES: [&str; 6] =
+    ["fig5a.png", "fig5b.png", "fig5c.png", "fig5d.png", "fig5e.png", "figure5.png"];
 
 /// Writes the plot `name` (one of [`PLOT_NAMES`]) of `trace` at `path`.
 pub fn save_plot(trace: &Trace, model: &Model, name: &str, path: &Path) -> Result<(), ReportError> {
@@ -669,7 +670,9 @@ mod tests {
         assert_eq!(padded_range(0.0, 10.0, 0.0), (0.0, 10.0));
         let (a, b) = padded_range(0.0, 10.0, 0.05);
         assert!((a + 0.5).abs() < 1e-12 && (b - 10.5).abs() < 1e-12);
-        for (lo, hi) in [(-Real::MAX, Real::MAX), (1e300, 1e300), (-1e-300, 1e-300), (5.0, 5.0), (-1e20, 1e20)] {
+        for (lo, hi) in
+            [(-Real::MAX, Real::MAX), (1e300, 1e300), (-1e-300, 1e-300), (5.0, 5.0), (-1e20, 1e20)]
+        {
             let (a, b) = padded_range(lo, hi, 0.06);
             assert!(a.is_finite() && b.is_finite() && a < b, "{lo} {hi}: {a} {b}");
             assert!(a <= lo.max(-Real::MAX / 4.0) && b >= hi.min(Real::MAX / 4.0), "{lo} {hi}: {a} {b}");
@@ -709,7 +712,8 @@ mod tests {
         ];
         let t = trace(&model, &rows);
         save_gif(&t, &model, &dir.join("a.gif"), 20.0).unwrap();
-        let mut dec = gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("a.gif")).unwrap()).unwrap();
+        let mut dec =
+            gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("a.gif")).unwrap()).unwrap();
         let mut frames = 0;
         while dec.read_next_frame().unwrap().is_some() {
             frames += 1;
@@ -730,7 +734,8 @@ mod tests {
         // 3000 rows 0.05 s apart: 150 s at 20 frames per second would be 3000 frames
         let rows: Vec<[Real; 4]> = (0..3000).map(|k| [0.001 * k as Real, 0.0, 0.0, 10.0]).collect();
         save_gif(&trace(&model, &rows), &model, &dir.join("b.gif"), 20.0).unwrap();
-        let mut dec = gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("b.gif")).unwrap()).unwrap();
+        let mut dec =
+            gif::DecodeOptions::new().read_info(std::fs::File::open(dir.join("b.gif")).unwrap()).unwrap();
         let mut frames = 0;
         while dec.read_next_frame().unwrap().is_some() {
             frames += 1;

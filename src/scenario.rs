@@ -365,7 +365,13 @@ fn default_max_trace_mb() -> Real {
 
 impl Default for RawOutput {
     fn default() -> Self {
-        RawOutput { dir: None, plots: true, gif: true, paper_table: false, max_trace_mb: default_max_trace_mb() }
+        RawOutput {
+            dir: None,
+            plots: true,
+            gif: true,
+            paper_table: false,
+            max_trace_mb: default_max_trace_mb(),
+        }
     }
 }
 
@@ -427,6 +433,12 @@ impl Scenario {
     /// relative to the working directory.
     pub fn from_str_named(text: &str, file: &str) -> Result<Self, ScenarioError> {
         Self::parse(text, file, Path::new(""))
+    }
+
+    /// Parses a scenario from TOML text as if it were a file in `dir` (relative paths in it are
+    /// taken relative to `dir`); `file` names it in errors.
+    pub fn from_str_in(text: &str, file: &str, dir: &Path) -> Result<Self, ScenarioError> {
+        Self::parse(text, file, dir)
     }
 
     fn parse(text: &str, file: &str, base: &Path) -> Result<Self, ScenarioError> {
@@ -805,7 +817,10 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     };
     let o = &raw.output;
     if !(o.max_trace_mb.is_finite() && o.max_trace_mb > 0.0) {
-        return Err(cx.invalid("output.max_trace_mb", format!("must be a positive number of MB, got {}", o.max_trace_mb)));
+        return Err(cx.invalid(
+            "output.max_trace_mb",
+            format!("must be a positive number of MB, got {}", o.max_trace_mb),
+        ));
     }
     Ok(Scenario {
         name: raw.name.unwrap_or_else(|| "scenario".into()),

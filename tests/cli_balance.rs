@@ -105,13 +105,25 @@ fn bad_input_is_a_clear_error() {
     assert!(!ok && err.contains("--q: expected 2 values") && err.contains("q1, q2"), "{err}");
     // a single negative number is an option's value, and a negative P is refused by name
     let (ok, _, err) = run(&["--model", "double-pendulum", "--q", "0,0", "--qd", "0,0", "--p", "-3"]);
-    assert!(!ok && err.contains("--p") && err.contains("-3") && !err.contains("unexpected argument"), "{err}");
+    assert!(
+        !ok && err.contains("--p") && err.contains("-3") && !err.contains("unexpected argument"),
+        "{err}"
+    );
     // a state beyond double precision names the quantity instead of printing null
     let (ok, out, err) = run(&["--model", "double-pendulum", "--q", "0,0", "--qd", "1e200,0", "--json"]);
     assert!(!ok && out.is_empty() && err.contains("finite value in qdd"), "{err}");
     // a G of any scale is as regular as its shape: 1e-7 I balances like I
-    let (ok, out, err) =
-        run(&["--model", "triple-pendulum", "--q", "0.05,0,0", "--qd", "0,0,0", "--G", "1e-7,0;0,1e-7", "--json"]);
+    let (ok, out, err) = run(&[
+        "--model",
+        "triple-pendulum",
+        "--q",
+        "0.05,0,0",
+        "--qd",
+        "0,0,0",
+        "--G",
+        "1e-7,0;0,1e-7",
+        "--json",
+    ]);
     assert!(ok, "{err}");
     let scaled: serde_json::Value = serde_json::from_str(&out).unwrap();
     let (_, out, _) = run(&["--model", "triple-pendulum", "--q", "0.05,0,0", "--qd", "0,0,0", "--json"]);

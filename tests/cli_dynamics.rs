@@ -205,7 +205,8 @@ fn non_finite_results_are_errors() {
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("not finite"), "{err}");
     // a finite state prints no null
-    let (code, out, _) = run(&["dynamics", &file, "--q", "0.1,0,0", "--qd", "1,2,3", "--tau", "1,0,0", "--json"]);
+    let (code, out, _) =
+        run(&["dynamics", &file, "--q", "0.1,0,0", "--qd", "1,2,3", "--tau", "1,0,0", "--json"]);
     assert_eq!(code, 0);
     assert!(!out.contains("null"), "{out}");
 }

@@ -52,8 +52,10 @@ fn interrupt(pid: u32) {
 
 /// The files of a directory, sorted.
 fn listing(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> =
-        std::fs::read_dir(dir).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     v.sort();
     v
 }
@@ -180,9 +182,7 @@ fn one_run_at_a_time_and_ctrl_c_leaves_a_readable_trace() {
         .unwrap();
     let pid = first.id();
     // the lock file names the process once the run owns the directory
-    wait_for(|| {
-        std::fs::read_to_string(out.join(".planar.lock")).is_ok_and(|t| t.trim() == pid.to_string())
-    });
+    wait_for(|| std::fs::read_to_string(out.join(".planar.lock")).is_ok_and(|t| t.trim() == pid.to_string()));
     let (code, _, err) = simulate(&s, &out);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("in use by another planar run") && err.contains(&format!("process {pid}")), "{err}");

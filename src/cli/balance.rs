@@ -157,9 +157,8 @@ pub fn run(args: Args) -> super::CliResult {
     let n = model.nv();
     // a vector over the joints: a wrong length lists them
     let joints = model.joint_names_in_order().join(", ");
-    let over_joints = |what: &str, s: &str| {
-        sized(what, s, n).map_err(|e| format!("{e} (joints, support first: {joints})"))
-    };
+    let over_joints =
+        |what: &str, s: &str| sized(what, s, n).map_err(|e| format!("{e} (joints, support first: {joints})"));
     let q = over_joints("q", &args.q)?;
     let qd = over_joints("qd", &args.qd)?;
     let na = n.saturating_sub(1);
@@ -235,7 +234,9 @@ fn first_non_finite(v: &Value, path: &str) -> Option<String> {
     match v {
         Value::Null => Some(path.to_string()),
         Value::Number(n) => n.as_f64().is_some_and(|x| !x.is_finite()).then(|| path.to_string()),
-        Value::Array(a) => a.iter().enumerate().find_map(|(i, x)| first_non_finite(x, &format!("{path}[{i}]"))),
+        Value::Array(a) => {
+            a.iter().enumerate().find_map(|(i, x)| first_non_finite(x, &format!("{path}[{i}]")))
+        }
         Value::Object(o) => o.iter().find_map(|(k, x)| {
             first_non_finite(x, &if path.is_empty() { k.clone() } else { format!("{path}.{k}") })
         }),

@@ -131,13 +131,29 @@ fn other_reading(spec: &ExperimentSpec) -> (ExperimentSpec, &'static str, &'stat
     (other, this_name, other_name)
 }
 
-/// Runs the subcommand.
-pub fn run(args: Args) -> RunResult {
-    // 1. everything checked before anything is created
-    let scenario = match &args.scenario {
-        Some(p) => Scenario::from_file(p).map_err(|e| e.to_string())?,
-        None => Scenario::paper_section5(),
-    };
+/// A run that passed every check: what [`execute`] needs.
+pub struct Prepared {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// The output directory (not created yet).
+    pub dir: PathBuf,
+    /// The experiment, set up.
+    pub experiment: Experiment,
+    /// The paper table's run with the other reading of dY1/dt, set up.
+    pub other: Option<Experiment>,
+}
+
+/// Reads the scenario the arguments name (the built-in section 5 without one).
+pub fn read_scenario(args: &Args) -> Result<Scenario, Failure> {
+    match &args.scenario {
+        Some(p) => Ok(Scenario::from_file(p).map_err(|e| e.to_string())?),
+        None => Ok(Scenario::paper_section5()),
+    }
+}
+
+/// Step 1: every check (the experiment's setup, the trace's size, the output directory);
+/// nothing is created.
+pub fn prepare(scenario: Scenario, args: &Args) -> Result<Prepared, Failure> {
     let dir = args.out.clone().or_else(|| scenario.outputs.dir.clone()).unwrap_or_else(|| {
         let stem = args.scenario.as_ref().and_then(|p| p.file_stem()).map_or("run".into(), |s| s.to_owned());
         PathBuf::from("results").join(stem)
@@ -170,6 +186,19 @@ pub fn run(args: Args) -> RunResult {
         .into());
     }
     check_dir(&dir).map_err(|e| e.to_string())?;
+    Ok(Prepared { scenario, dir, experiment: e, other })
+}
+
+/// Runs the subcommand.
+pub fn run(args: Args) -> RunResult {
+    let scenario = read_scenario(&args)?;
+    execute(prepare(scenario, &args)?)
+}
+
+/// Steps 2-5: takes the directory, runs, writes and prints.
+pub fn execute(p: Prepared) -> RunResult {
+    let Prepared { scenario, dir, experiment: e, other } = p;
+    let spec = &scenario.spec;
 
     // 2. the directory, owned by this run until it ends
     let outdir = OutputDir::open(&dir).map_err(|e| e.to_string())?;
@@ -193,8 +222,10 @@ pub fn run(args: Args) -> RunResult {
     put(
         "summary.json",
         outdir.write_with("summary.json", |p| {
-            std::fs::write(p, report::summary_text(s, &scenario.name))
-                .map_err(|e| report::ReportError::Io { path: p.display().to_string(), message: e.to_string() })
+            std::fs::write(p, report::summary_text(s, &scenario.name)).map_err(|e| report::ReportError::Io {
+                path: p.display().to_string(),
+                message: e.to_string(),
+            })
         }),
     )?;
     if scenario.outputs.plots {
@@ -219,7 +250,9 @@ pub fn run(args: Args) -> RunResult {
         outdir.path().display()
     ));
     match &s.fall {
-        Some(f) => out(&format!("FELL at t = {:.3} s: {} (Gv(y2) = {:.3e} m/rad there)\n", f.t, f.kind, f.gv_y2)),
+        Some(f) => {
+            out(&format!("FELL at t = {:.3} s: {} (Gv(y2) = {:.3e} m/rad there)\n", f.t, f.kind, f.gv_y2))
+        }
         None if s.interrupted => out("interrupted: no fall up to there\n"),
         None => out("balanced throughout (no fall)\n"),
     }
@@ -272,7 +305,10 @@ pub fn run(args: Args) -> RunResult {
         }
         let other = other.finish();
         if other.summary.interrupted {
-            return Err(Failure { message: "interrupted during the paper table's second run".into(), code: 130 });
+            return Err(Failure {
+                message: "interrupted during the paper table's second run".into(),
+                code: 130,
+            });
         }
         out(&format!("\n{}", report::paper_table(&[(this_name, s), (other_name, &other.summary)])));
     }

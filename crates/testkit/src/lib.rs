@@ -1,4 +1,5 @@
-//! Test helpers of the `planar` workspace (a dev-dependency only).
+//! Test helpers of the `planar` workspace (a dev-dependency only): a counting allocator, and
+//! text mutations for fuzzing ([`fuzz`]).
 //!
 //! [`Counting`] is a global allocator that forwards to the system allocator and counts, per
 //! thread, the allocations and reallocations made: the proof that a hot path allocates nothing.
@@ -14,6 +15,8 @@
 // A global allocator is an unsafe trait: this crate is the one place of the workspace that
 // implements it, for tests.
 #![allow(unsafe_code)]
+
+pub mod fuzz;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
