@@ -174,7 +174,7 @@ fn one_run_at_a_time_and_ctrl_c_leaves_a_readable_trace() {
     let out = d.join("out");
     // long enough to be interrupted (a debug build runs it far slower than real time)
     let s = scenario(&d, 2000.0, "[simulation.noise]\nseed = 1\n[output]\nplots = false\ngif = false\n");
-    let mut first = Command::new(env!("CARGO_BIN_EXE_planar"))
+    let first = Command::new(env!("CARGO_BIN_EXE_planar"))
         .args(["simulate", s.to_str().unwrap(), "--out", out.to_str().unwrap()])
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
