@@ -192,6 +192,21 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(100, 100, 100),
 ];
 
+/// A tick label of at most about 9 characters: plain for moderate magnitudes, else in
+/// scientific notation (so that the labels of a long run or of huge values do not overlap).
+fn tick(v: Real) -> String {
+    let a = v.abs();
+    if a == 0.0 {
+        "0".into()
+    } else if (1e-3..1e5).contains(&a) {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0');
+        s.trim_end_matches('.').to_string()
+    } else {
+        format!("{v:.2e}")
+    }
+}
+
 /// A plot range around `[lo, hi]` (finite, `lo <= hi`) with `pad` of its width on each side,
 /// computed in halves so that it never overflows, and never narrower than the round-off of its
 /// centre (a constant series gets a range of its own).
@@ -237,6 +252,9 @@ where
         .configure_mesh()
         .x_desc("t (s)")
         .y_desc(p.y_label)
+        .x_labels(8)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .max_light_lines(1)
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
@@ -663,6 +681,17 @@ mod tests {
         assert_eq!((ax, bx), (0.0, 10.0));
         assert_eq!(clip_segment((Real::NAN, 0.0), (1.0, 1.0), lo, hi), None);
         assert_eq!(clip_segment((0.0, 0.0), (Real::INFINITY, 1.0), lo, hi), None);
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(2.5), "2.5");
+        assert_eq!(tick(-0.125), "-0.125");
+        assert_eq!(tick(10000.0), "10000");
+        assert_eq!(tick(100000.0), "1.00e5");
+        assert_eq!(tick(1e20), "1.00e20");
+        assert_eq!(tick(-2e-7), "-2.00e-7");
     }
 
     #[test]
