@@ -210,6 +210,69 @@ pub enum Error {
         /// The system's message.
         message: String,
     },
+    /// Several joints whose subtrees have no mass (or no rotational inertia about a revolute
+    /// axis), all reported at once; [`Error::ZeroMassSubtree`] is the same for a single joint.
+    #[error("{}", zero_mass_message(mass, rotational))]
+    ZeroMassSubtrees {
+        /// Joints whose whole subtree has zero mass (nearest the root first).
+        mass: Vec<String>,
+        /// Revolute joints whose subtree has mass but zero rotational inertia about the axis.
+        rotational: Vec<String>,
+    },
+    /// A URDF input over one of the loader's caps (nesting depth, file size).
+    #[error("{file}: line {line}: {what} over the limit of {limit}; raise it with {option}")]
+    UrdfLimit {
+        /// The file (or `<string>`).
+        file: String,
+        /// The line where the limit was reached (1-based).
+        line: u64,
+        /// What exceeded the cap ("nesting depth 513", "file size").
+        what: String,
+        /// The cap.
+        limit: u64,
+        /// How to raise it (the `LoadOptions` field and the command-line flag).
+        option: &'static str,
+    },
+    /// A loader option out of its range (NaN density, tolerance above 0.1, a zero cap, a joint
+    /// locked twice, ...).
+    #[error("invalid option {option}: {reason}")]
+    InvalidOption {
+        /// The option (`density`, `tolerance`, `locks`, ...).
+        option: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// URDF joints that move subtrees without mass, all reported at once with the `--lock`
+    /// arguments that weld them.
+    #[error(
+        "{file}: {} `{}` move{} subtrees with zero mass (the inertia matrix would be singular); weld them with `{locks}` or with --lock-massless (LoadOptions::lock_massless)",
+        if joints.len() == 1 { "joint" } else { "joints" },
+        joints.join("`, `"),
+        if joints.len() == 1 { "s" } else { "" }
+    )]
+    UrdfMasslessSubtrees {
+        /// The file.
+        file: String,
+        /// Every moving joint whose subtree has zero mass, in file order.
+        joints: Vec<String>,
+        /// The command-line arguments that lock them (`--lock a=0 --lock b=0`).
+        locks: String,
+    },
+}
+
+fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {
+    let list = |v: &[String]| format!("`{}`", v.join("`, `"));
+    let mut parts = Vec::new();
+    if !mass.is_empty() {
+        parts.push(format!("joints {} move subtrees with zero mass", list(mass)));
+    }
+    if !rotational.is_empty() {
+        parts.push(format!(
+            "revolute joints {} move subtrees with zero rotational inertia about their axes",
+            list(rotational)
+        ));
+    }
+    format!("{}, so the inertia matrix is singular", parts.join("; "))
 }
 
 /// The crate's result type.

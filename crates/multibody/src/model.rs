@@ -8,6 +8,7 @@
 
 use crate::error::{Error, Result};
 use crate::spatial::{ArticulatedInertia, Force, Inertia, Motion, Real, Transform};
+use std::collections::{HashMap, HashSet};
 
 /// The type of a one-degree-of-freedom joint.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -478,7 +479,6 @@ impl JointSpec {
 /// A link known to the builder: a moving body or a body welded to one.
 #[derive(Clone, Debug)]
 struct Link {
-    name: String,
     body: usize,
     /// `link_x_body`.
     link_x_body: Transform,
@@ -499,6 +499,17 @@ struct Link {
 pub struct ModelBuilder {
     model: Model,
     links: Vec<Link>,
+    /// Link name -> index in `links` (every lookup by name is a hash look-up, so that building
+    /// stays linear in the number of links).
+    link_index: HashMap<String, usize>,
+    /// Moving joint name -> q index.
+    joint_index: HashMap<String, usize>,
+    /// Frame names (welded links included).
+    frame_names: HashSet<String>,
+    /// Loop joint name -> index in `Model::loop_joints`.
+    loop_index: HashMap<String, usize>,
+    /// q indices of the joints driven by a coupling.
+    coupled: HashSet<usize>,
 }
 
 impl Default for ModelBuilder {
@@ -532,7 +543,12 @@ impl ModelBuilder {
                 loop_joints: Vec::new(),
                 couplings: Vec::new(),
             },
-            links: vec![Link { name: BASE.to_string(), body: 0, link_x_body: Transform::IDENTITY }],
+            links: vec![Link { body: 0, link_x_body: Transform::IDENTITY }],
+            link_index: HashMap::from([(BASE.to_string(), 0)]),
+            joint_index: HashMap::new(),
+            frame_names: HashSet::new(),
+            loop_index: HashMap::new(),
+            coupled: HashSet::new(),
         }
     }
 
@@ -543,7 +559,17 @@ impl ModelBuilder {
     }
 
     fn link(&self, name: &str) -> Option<&Link> {
-        self.links.iter().find(|l| l.name == name)
+        self.link_index.get(name).map(|&k| &self.links[k])
+    }
+
+    fn push_link(&mut self, name: &str, body: usize, link_x_body: Transform) {
+        self.link_index.insert(name.to_string(), self.links.len());
+        self.links.push(Link { body, link_x_body });
+    }
+
+    fn push_frame(&mut self, frame: Frame) {
+        self.frame_names.insert(frame.name.clone());
+        self.model.frames.push(frame);
     }
 
     /// Whether a link (moving or welded) of that name exists.
@@ -573,11 +599,11 @@ impl ModelBuilder {
         if self.link(name).is_some() {
             return Err(Error::DuplicateName { kind: "body", name: name.to_string() });
         }
-        if self.model.joint_names.contains(&joint.name) {
+        if self.joint_index.contains_key(&joint.name) {
             return Err(Error::DuplicateName { kind: "joint", name: joint.name.clone() });
         }
         // a welded link becomes a frame of its own name
-        if joint.kind.is_none() && self.model.frames.iter().any(|f| f.name == name) {
+        if joint.kind.is_none() && self.frame_names.contains(name) {
             return Err(Error::DuplicateName { kind: "frame", name: name.to_string() });
         }
         check_inertia(name, &inertia)?;
@@ -590,12 +616,8 @@ impl ModelBuilder {
                 // weld: inertia of the link into the parent body's coordinates
                 let i_body = inertia.transform_to_parent(&j_x_body);
                 self.model.inertia[p.body] += i_body;
-                self.links.push(Link { name: name.to_string(), body: p.body, link_x_body: j_x_body });
-                self.model.frames.push(Frame {
-                    name: name.to_string(),
-                    body: p.body,
-                    frame_x_body: j_x_body,
-                });
+                self.push_link(name, p.body, j_x_body);
+                self.push_frame(Frame { name: name.to_string(), body: p.body, frame_x_body: j_x_body });
                 Ok(p.body)
             }
             Some(kind) => {
@@ -614,7 +636,8 @@ impl ModelBuilder {
                 m.armature.push(joint.armature);
                 m.children.push(Vec::new());
                 m.children[p.body].push(i);
-                self.links.push(Link { name: name.to_string(), body: i, link_x_body: Transform::IDENTITY });
+                self.joint_index.insert(joint.name.clone(), i - 1);
+                self.push_link(name, i, Transform::IDENTITY);
                 Ok(i)
             }
         }
@@ -638,7 +661,7 @@ impl ModelBuilder {
             .link(link)
             .cloned()
             .ok_or_else(|| Error::UnknownName { kind: "link", name: link.to_string() })?;
-        if self.model.frames.iter().any(|f| f.name == name) {
+        if self.frame_names.contains(name) {
             return Err(Error::DuplicateName { kind: "frame", name: name.to_string() });
         }
         if !frame_x_link.is_finite() {
@@ -650,7 +673,7 @@ impl ModelBuilder {
                 reason: format!("placement is not a rigid transform (c^2 + s^2 = {norm}, not 1)"),
             });
         }
-        self.model.frames.push(Frame {
+        self.push_frame(Frame {
             name: name.to_string(),
             body: l.body,
             frame_x_body: frame_x_link.compose(&l.link_x_body),
@@ -683,9 +706,7 @@ impl ModelBuilder {
             .link(link_b)
             .cloned()
             .ok_or_else(|| Error::UnknownName { kind: "link", name: link_b.to_string() })?;
-        if self.model.joint_names.iter().any(|j| j == name)
-            || self.model.loop_joints.iter().any(|l| l.name == name)
-        {
+        if self.joint_index.contains_key(name) || self.loop_index.contains_key(name) {
             return Err(Error::DuplicateName { kind: "loop joint", name: name.to_string() });
         }
         if !frame_a.is_finite() || !frame_b.is_finite() {
@@ -715,6 +736,7 @@ impl ModelBuilder {
             }
             k => k,
         };
+        self.loop_index.insert(name.to_string(), self.model.loop_joints.len());
         self.model.loop_joints.push(LoopJoint {
             name: name.to_string(),
             kind,
@@ -731,12 +753,11 @@ impl ModelBuilder {
     /// Puts a motor (or removes it) in loop joint `name`, with effort limit `effort`
     /// (`Real::INFINITY` for none). A weld cannot be actuated.
     pub fn set_loop_joint_actuated(&mut self, name: &str, actuated: bool, effort: Real) -> Result<()> {
-        let l = self
-            .model
-            .loop_joints
-            .iter_mut()
-            .find(|l| l.name == name)
+        let k = *self
+            .loop_index
+            .get(name)
             .ok_or_else(|| Error::UnknownName { kind: "loop joint", name: name.to_string() })?;
+        let l = &mut self.model.loop_joints[k];
         if actuated && l.kind == LoopJointType::Weld {
             return Err(Error::InvalidJoint {
                 joint: name.to_string(),
@@ -766,11 +787,9 @@ impl ModelBuilder {
         offset: Real,
     ) -> Result<usize> {
         let find = |n: &str| {
-            self.model
-                .joint_names
-                .iter()
-                .skip(1)
-                .position(|j| j == n)
+            self.joint_index
+                .get(n)
+                .copied()
                 .ok_or_else(|| Error::UnknownName { kind: "joint", name: n.to_string() })
         };
         let j = find(joint)?;
@@ -784,90 +803,136 @@ impl ModelBuilder {
         if !multiplier.is_finite() || !offset.is_finite() {
             return Err(Error::NonFinite { what: "coupling", location: format!("joint `{joint}`") });
         }
-        if self.model.couplings.iter().any(|c| c.joint == j) {
+        if !self.coupled.insert(j) {
             return Err(Error::DuplicateName { kind: "coupling", name: joint.to_string() });
         }
         self.model.couplings.push(Coupling { joint: j, source: s, multiplier, offset });
         Ok(self.model.couplings.len() - 1)
     }
 
-    /// Validates the whole tree and returns the immutable model.
+    /// Validates the whole tree and returns the immutable model. Cost: O(n).
     pub fn build(&self) -> Result<Model> {
         let m = self.model.clone();
         if !(m.gravity[0].is_finite() && m.gravity[1].is_finite()) {
             return Err(Error::NonFinite { what: "gravity", location: "model".into() });
         }
-        // composite inertias at q = 0 (every joint transform is the identity there)
-        let mut ic = m.inertia.clone();
-        for i in (1..m.nb).rev() {
-            let p = m.parent[i];
-            if p != 0 {
-                let up = ic[i].transform_to_parent(&m.x_tree[i]);
-                ic[p] += up;
-            }
-        }
-        for i in 1..m.nb {
-            let scale = 1.0 + ic[i].m;
-            if ic[i].m <= 1e-12 * scale {
-                return Err(Error::ZeroMassSubtree { joint: m.joint_names[i].clone(), what: "mass" });
-            }
-            if m.joint_type[i].is_revolute() && ic[i].i_o + m.armature[i] <= 1e-14 {
-                return Err(Error::ZeroMassSubtree {
-                    joint: m.joint_names[i].clone(),
-                    what: "rotational inertia",
-                });
-            }
-        }
+        check_subtree_masses(&m)?;
         check_independent_motions(&m)?;
         Ok(m)
     }
 }
 
-/// Every joint must move some inertia that its descendants' joints cannot move. With H
-/// factorised as `L^T D L` (leaves first, RBDA 6.5), pivot `D_k` is the inertia joint k still
-/// sees once all its descendants move freely; a pivot that vanishes against `H_kk` means that
-/// the joint's motion is a combination of its descendants' motions for the mass it carries (two
-/// prismatic joints along one axis in a row, two revolute joints on one point with no inertia
-/// between them, a point mass on a 3-DoF floating base). Such a model has a singular H
+/// Every joint must move some mass, and a revolute joint some rotational inertia about its
+/// axis (or carry an armature); every offending joint is reported in one error, the massless
+/// subtrees at the joint nearest the root. Both tests are relative: a subtree mass against the
+/// total mass, a rotational inertia about the joint against the same sum taken with absolute
+/// values (`m |r|^2 + 2 |r| |h| + i_o` per transform), which is what its rounding error scales
+/// with, so that a robot of 1e-6 kg links passes like one of 1 kg links.
+fn check_subtree_masses(m: &Model) -> Result<()> {
+    // composite inertias at q = 0 (every joint transform is the identity there)
+    let mut ic = m.inertia.clone();
+    let mut magnitude: Vec<Real> = m.inertia.iter().map(|i| i.i_o.abs()).collect();
+    for i in (1..m.nb).rev() {
+        let p = m.parent[i];
+        if p != 0 {
+            let x = &m.x_tree[i];
+            let up = ic[i].transform_to_parent(x);
+            let r2 = x.r[0] * x.r[0] + x.r[1] * x.r[1];
+            let h = ic[i].h[0].hypot(ic[i].h[1]);
+            magnitude[p] += ic[i].m * r2 + 2.0 * r2.sqrt() * h + magnitude[i];
+            ic[p] += up;
+        }
+    }
+    let total = m.total_mass();
+    let massless = |i: usize| !(ic[i].m > 1e-12 * total);
+    let mut mass = Vec::new();
+    let mut rotational = Vec::new();
+    for i in 1..m.nb {
+        let p = m.parent[i];
+        if massless(i) {
+            if p == 0 || !massless(p) {
+                mass.push(m.joint_names[i].clone());
+            }
+        } else if m.joint_type[i].is_revolute() && !(ic[i].i_o + m.armature[i] > 1e-12 * magnitude[i]) {
+            rotational.push(m.joint_names[i].clone());
+        }
+    }
+    match (mass.len(), rotational.len()) {
+        (0, 0) => Ok(()),
+        (1, 0) => Err(Error::ZeroMassSubtree { joint: mass.remove(0), what: "mass" }),
+        (0, 1) => Err(Error::ZeroMassSubtree { joint: rotational.remove(0), what: "rotational inertia" }),
+        _ => Err(Error::ZeroMassSubtrees { mass, rotational }),
+    }
+}
+
+/// Every joint must move some inertia that its descendants' joints cannot move. Pivot `D_k` of
+/// a leaves-first `L^T D L` factorisation of H (RBDA 6.5) is ABA's `S_k^T I^A_k S_k`, the
+/// inertia joint k still sees once all its descendants move freely (RBDA 7.3), so one
+/// articulated-body pass gives every pivot in O(n) without forming H. A pivot that vanishes
+/// means that the joint's motion is a combination of its descendants' motions for the mass it
+/// carries (two prismatic joints along one axis in a row, two revolute joints on one point with
+/// no inertia between them, a point mass on a 3-DoF floating base): H is then singular
 /// everywhere, and forward dynamics would return garbage (qdd of order 1e16) instead of an
-/// error. The test runs at two generic configurations and rejects the model only when both are
-/// singular, so that a model singular at isolated configurations (a prismatic joint that
-/// brings two revolute axes together at q = 0) still builds.
+/// error. The cancellation happens where the children's projections `U_c U_c^T / D_c` are
+/// subtracted, so `D_k` is compared with the same quantity before they are, `S_k^T (I_k + sum_c
+/// X_c^T I^A_c X_c) S_k` (plus the armature): a local scale, which neither grows with the
+/// length of the chain (as `H_kk` does, like n^3 on a uniform chain) nor depends on the units.
+/// The test runs at two generic configurations and rejects the model only when both are
+/// singular, so that a model singular at isolated configurations (a prismatic joint that brings
+/// two revolute axes together at q = 0) still builds.
 fn check_independent_motions(m: &Model) -> Result<()> {
-    let n = m.nv();
-    if n == 0 {
+    // Rounding leaves a few ulps (1e-16 to 1e-15) of the local scale where the cancellation is
+    // exact, whatever the chain's length or units, while a real body keeps a fraction of order
+    // the mass ratio of neighbouring links: 1e-12 separates both with three orders of margin.
+    const RELATIVE_PIVOT: Real = 1e-12;
+    if m.nv() == 0 {
         return Ok(());
     }
-    let mut data = crate::data::Data::new(m);
+    let mut x_up = vec![Transform::IDENTITY; m.nb];
+    let mut i_a = vec![ArticulatedInertia::default(); m.nb];
+    let mut local = vec![ArticulatedInertia::default(); m.nb];
     let mut vanishing = None;
     for config in 0..2 {
-        let q: Vec<Real> = (0..n)
-            .map(|k| if config == 0 { (1.3 * (k + 1) as Real).sin() } else { (0.7 + 2.9 * k as Real).cos() })
-            .collect();
-        crate::algorithms::crba::crba(m, &mut data, &q)?;
-        let diag: Vec<Real> = (0..n).map(|k| data.h[(k, k)]).collect();
-        let mut l = data.h.clone();
-        let pivot = match crate::algorithms::ltdl::ltdl_factor(m, &mut l) {
-            Ok(()) => (0..n).rev().map(|k| (k, l[(k, k)])).find(|&(k, d)| !(d > 1e-10 * diag[k])),
-            Err(Error::SingularInertia { index, pivot }) => Some((index, pivot)),
-            Err(e) => return Err(e),
-        };
-        match pivot {
+        for i in 1..m.nb {
+            let k = (i - 1) as Real;
+            let q = if config == 0 { (1.3 * (k + 1.0)).sin() } else { (0.7 + 2.9 * k).cos() };
+            x_up[i] = m.joint_type[i].x_up(q, &m.x_tree[i]);
+            i_a[i] = ArticulatedInertia::from(m.inertia[i]);
+            local[i] = i_a[i];
+        }
+        let mut failed = None;
+        for i in (1..m.nb).rev() {
+            let jt = m.joint_type[i];
+            let u = jt.articulated_s(&i_a[i]);
+            let d = jt.s_dot(&u) + m.armature[i];
+            let scale = jt.s_dot(&jt.articulated_s(&local[i])) + m.armature[i];
+            if !(d > RELATIVE_PIVOT * scale) {
+                failed = Some((i, d, scale));
+                break;
+            }
+            let p = m.parent[i];
+            if p != 0 {
+                let projected = i_a[i].sub_outer(&u, 1.0 / d).transform_to_parent(&x_up[i]);
+                local[p].add_assign(&i_a[i].transform_to_parent(&x_up[i]));
+                i_a[p].add_assign(&projected);
+            }
+        }
+        match failed {
             None => return Ok(()),
-            Some((k, d)) => {
-                vanishing.get_or_insert((k, d, diag[k]));
+            Some(f) => {
+                vanishing.get_or_insert(f);
             }
         }
     }
-    let (k, d, hkk) = vanishing.expect("both configurations were singular");
+    let (i, d, scale) = vanishing.expect("both configurations were singular");
     Err(Error::InvalidJoint {
-        joint: m.joint_names[k + 1].clone(),
+        joint: m.joint_names[i].clone(),
         reason: format!(
             "its motion is a combination of its descendants' motions for the inertia it carries \
-             (LTDL pivot {d:e} against H_kk = {hkk:e}), so the inertia matrix is singular at \
-             every configuration: e.g. two prismatic joints along one axis in a row, two \
-             revolute joints on one point with no inertia between them, or a point mass on a \
-             floating base"
+             (articulated pivot {d:e} against its local scale {scale:e}), so the inertia matrix \
+             is singular at every configuration: e.g. two prismatic joints along one axis in a \
+             row, two revolute joints on one point with no inertia between them, or a point mass \
+             on a floating base"
         ),
     })
 }

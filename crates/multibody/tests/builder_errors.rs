@@ -462,3 +462,104 @@ fn degenerate_joint_combinations() {
         .is_ok()
     );
 }
+
+/// A serial chain of `n` revolute links of length `l`, each a uniform rod of mass `mass(k)`
+/// (with `point` set, a point mass at the link's end instead).
+fn chain(n: usize, l: f64, mass: impl Fn(usize) -> f64, point: bool) -> ModelBuilder {
+    let mut b = ModelBuilder::new();
+    for k in 0..n {
+        let parent = if k == 0 { "world".to_string() } else { format!("l{}", k - 1) };
+        let y = if k == 0 { 0.0 } else { -l };
+        let m = mass(k);
+        let inertia =
+            if point { Inertia::point_mass(m, [0.0, -l]) } else { Inertia::rod(m, [0.0, 0.0], [0.0, -l]) };
+        b.add_body(&format!("l{k}"), &parent, JointSpec::revolute(&format!("j{k}")).at(0.0, y), inertia)
+            .unwrap();
+    }
+    b
+}
+
+/// Long regular chains build: 3,000 identical 1 kg, 1 m links (rods and point masses), 10,000
+/// rods, 2,000 links of 1e-6 kg and 1 mm, and a chain whose masses alternate between 1e4 kg
+/// and 1e-4 kg (mass ratios of 1e8). The singularity test compares each articulated pivot with
+/// its own local scale, so neither the length nor the units of a chain matter.
+#[test]
+fn long_tiny_and_lopsided_chains_build() {
+    for point in [false, true] {
+        let m = chain(3000, 1.0, |_| 1.0, point).build().unwrap();
+        assert_eq!(m.nv(), 3000);
+    }
+    let m = chain(10_000, 1.0, |_| 1.0, false).build().unwrap();
+    assert_eq!(m.nv(), 10_000);
+    assert!((m.total_mass() - 10_000.0).abs() < 1e-9);
+    let m = chain(2000, 1e-3, |_| 1e-6, false).build().unwrap();
+    assert!((m.total_mass() - 2000.0 * 1e-6).abs() < 1e-15);
+    let m = chain(1000, 0.5, |k| if k % 2 == 0 { 1e4 } else { 1e-4 }, false).build().unwrap();
+    assert_eq!(m.nv(), 1000);
+    // and the model is usable: ABA at a generic state gives finite accelerations that RNEA maps
+    // back to the torques
+    let m = chain(200, 0.5, |k| if k % 2 == 0 { 1e4 } else { 1e-4 }, false).build().unwrap();
+    let mut d = Data::new(&m);
+    let q: Vec<f64> = (0..200).map(|k| 0.3 * (k as f64).sin()).collect();
+    let zero = vec![0.0; 200];
+    let qdd = aba(&m, &mut d, &q, &zero, &zero, ExternalForces::None).unwrap().clone();
+    assert!(qdd.iter().all(|x| x.is_finite()));
+    let tau = rnea(&m, &mut d, &q, &zero, qdd.as_slice(), ExternalForces::None).unwrap();
+    let g = gravity_torques(&m, &mut Data::new(&m), &q).unwrap().clone();
+    assert!(tau.iter().zip(g.iter()).all(|(t, g)| t.abs() <= 1e-6 * (1.0 + g.abs())), "tau = 0 is recovered");
+}
+
+/// The identity the singularity test rests on: ABA's pivots `D_i = S_i^T I^A_i S_i` are the
+/// pivots of the leaves-first LTDL factorisation of H, on a branched tree with prismatic joints.
+#[test]
+fn articulated_pivots_are_the_ltdl_pivots() {
+    let mut b = ModelBuilder::new();
+    b.add_body("a", "world", JointSpec::revolute("j1").at(0.1, 0.2), Inertia::new(1.0, [0.3, 0.1], 0.02))
+        .unwrap();
+    b.add_body(
+        "s",
+        "a",
+        JointSpec::prismatic("j2", [0.6, 0.8]).at(0.5, 0.0),
+        Inertia::new(0.7, [0.0, 0.2], 0.01),
+    )
+    .unwrap();
+    b.add_body("c", "s", JointSpec::revolute_cw("j3").at(0.0, 0.4), Inertia::new(0.4, [0.2, 0.0], 0.005))
+        .unwrap();
+    b.add_body("d", "a", JointSpec::revolute("j4").at(-0.3, 0.1), Inertia::new(0.9, [0.0, -0.3], 0.03))
+        .unwrap();
+    let m = b.build().unwrap();
+    let mut d = Data::new(&m);
+    let q = [0.4, -0.2, 1.1, 2.0];
+    aba(&m, &mut d, &q, &[0.0; 4], &[0.0; 4], ExternalForces::None).unwrap();
+    let pivots: Vec<f64> = (1..m.nb).map(|i| 1.0 / d.d_inv[i]).collect();
+    let mut h = crba(&m, &mut d, &q).unwrap().clone();
+    ltdl_factor(&m, &mut h).unwrap();
+    for k in 0..4 {
+        assert!((h[(k, k)] - pivots[k]).abs() < 1e-13 * h[(k, k)], "{k}: {} vs {}", h[(k, k)], pivots[k]);
+    }
+}
+
+/// Every joint whose subtree has no mass is named in one error (the nearest the root of each
+/// massless branch), with the revolute joints whose subtree has no rotational inertia.
+#[test]
+fn every_massless_subtree_in_one_error() {
+    let mut b = base();
+    b.add_body("e1", "a", JointSpec::revolute("empty1").at(1.0, 0.0), Inertia::ZERO).unwrap();
+    b.add_body("e2", "e1", JointSpec::prismatic("inside", [1.0, 0.0]), Inertia::ZERO).unwrap();
+    b.add_body("e3", "world", JointSpec::prismatic("empty2", [0.0, 1.0]), Inertia::ZERO).unwrap();
+    b.add_body("p", "a", JointSpec::revolute("on_axis").at(0.0, 0.5), Inertia::point_mass(1.0, [0.0, 0.0]))
+        .unwrap();
+    let e = b.build().unwrap_err();
+    assert_eq!(
+        e,
+        Error::ZeroMassSubtrees {
+            mass: vec!["empty1".into(), "empty2".into()],
+            rotational: vec!["on_axis".into()]
+        }
+    );
+    let text = e.to_string();
+    assert!(
+        text.contains("`empty1`, `empty2`") && text.contains("`on_axis`") && text.contains("singular"),
+        "{text}"
+    );
+}
