@@ -35,6 +35,7 @@
 //!
 //! Cost: O(size of the file + links log links).
 
+mod limits;
 pub mod xml;
 
 use crate::error::{Error, Result};
@@ -109,6 +110,77 @@ pub struct LoadOptions {
     pub mesh_dirs: Vec<PathBuf>,
     /// Whether to read mesh files at all.
     pub read_meshes: bool,
+    /// The deepest nesting of XML elements accepted (`--max-depth`; a URDF nests 5 or 6 deep).
+    pub max_depth: usize,
+    /// The largest URDF file or text accepted, in bytes (`--max-file-size`).
+    pub max_file_size: u64,
+    /// The largest mesh file read, in bytes (`--max-mesh-size`); a larger mesh is skipped
+    /// with a warning naming the link, the file, its size and the cap.
+    pub max_mesh_size: u64,
+    /// Repair an inertia tensor that is slightly not positive semi-definite (its negative
+    /// principal moments clipped to zero, with a warning) instead of failing.
+    pub repair_inertia: bool,
+    /// Weld every moving joint whose subtree has no mass (with a warning listing them) instead
+    /// of failing.
+    pub lock_massless: bool,
+}
+
+/// The default nesting-depth cap.
+pub const DEFAULT_MAX_DEPTH: usize = 100;
+/// The default URDF size cap (64 MiB).
+pub const DEFAULT_MAX_FILE_SIZE: u64 = 64 << 20;
+/// The default mesh size cap (128 MiB).
+pub const DEFAULT_MAX_MESH_SIZE: u64 = 128 << 20;
+
+impl LoadOptions {
+    /// Checks every option: a finite positive density, a tolerance in (0, 0.1] (the sine of
+    /// the largest misalignment of a joint axis), finite gravity, finite lock values and no
+    /// joint locked twice, a finite non-zero plane normal, positive caps. [`load`] calls it, so
+    /// every entry point gets it.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |option: &str, reason: String| Err(Error::InvalidOption { option: option.into(), reason });
+        if let PlaneChoice::Normal(n) = &self.plane
+            && (n.iter().any(|x| !x.is_finite()) || n.iter().all(|x| *x == 0.0))
+        {
+            return bad("plane", format!("the normal {n:?} must be finite and non-zero"));
+        }
+        let mut seen: HashMap<&str, Real> = HashMap::new();
+        for (name, v) in &self.locks {
+            if !v.is_finite() {
+                return bad("locks", format!("joint `{name}`: lock value {v} is not finite"));
+            }
+            if let Some(first) = seen.insert(name.as_str(), *v) {
+                return bad("locks", format!("joint `{name}` is locked twice (at {first} and at {v})"));
+            }
+        }
+        if let Some(g) = self.gravity.iter().find(|g| !g.is_finite()) {
+            return bad("gravity", format!("{g} in {:?} is not finite", self.gravity));
+        }
+        if let Some(d) = self.density
+            && !(d.is_finite() && d > 0.0)
+        {
+            return bad("density", format!("{d} kg/m^2: an areal density must be finite and positive"));
+        }
+        if !(self.tolerance > 0.0 && self.tolerance <= 0.1) {
+            return bad(
+                "tolerance",
+                format!(
+                    "{}: the sine of an angle between a joint axis and the plane, in (0, 0.1]",
+                    self.tolerance
+                ),
+            );
+        }
+        for (option, v) in [
+            ("max_depth", self.max_depth as u64),
+            ("max_file_size", self.max_file_size),
+            ("max_mesh_size", self.max_mesh_size),
+        ] {
+            if v == 0 {
+                return bad(option, "a cap must be positive".into());
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for LoadOptions {
@@ -123,6 +195,11 @@ impl Default for LoadOptions {
             tolerance: 1e-5,
             mesh_dirs: Vec::new(),
             read_meshes: true,
+            max_depth: DEFAULT_MAX_DEPTH,
+            max_file_size: DEFAULT_MAX_FILE_SIZE,
+            max_mesh_size: DEFAULT_MAX_MESH_SIZE,
+            repair_inertia: false,
+            lock_massless: false,
         }
     }
 }
@@ -315,8 +392,11 @@ pub fn load(path_or_string: &str, options: &LoadOptions) -> Result<(Model, Repor
 /// Like [`load`], but also returns the builder (to add frames or loop joints before building
 /// again).
 pub fn load_builder(path_or_string: &str, options: &LoadOptions) -> Result<(Model, Report, ModelBuilder)> {
+    options.validate()?;
     let text = path_or_string.trim_start_matches('\u{feff}');
     if text.trim_start().starts_with('<') {
+        limits::check_size(text, "<string>", options.max_file_size)?;
+        limits::check_depth(text, "<string>", options.max_depth)?;
         load_text(text, "<string>", None, options)
     } else {
         let path = Path::new(path_or_string);
@@ -324,9 +404,10 @@ pub fn load_builder(path_or_string: &str, options: &LoadOptions) -> Result<(Mode
         if path.extension().and_then(|e| e.to_str()) == Some("xacro") {
             return Err(Error::UrdfXacro { file, reason: "the file name ends in .xacro".into() });
         }
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Io { path: file.clone(), message: e.to_string() })?;
-        load_text(&text, &file, path.parent(), options)
+        let text = limits::read_capped(path, &file, options.max_file_size)?;
+        let text = text.trim_start_matches('\u{feff}');
+        limits::check_depth(text, &file, options.max_depth)?;
+        load_text(text, &file, path.parent(), options)
     }
 }
 
@@ -390,8 +471,9 @@ fn load_text(
     let mut warnings = Vec::new();
 
     // 1. read
-    let pre = xml::pre_pass(file, text)?;
-    let robot = urdf_rs::read_from_string(text)
+    let mut pre = xml::pre_pass(file, text)?;
+    warnings.append(&mut pre.warnings);
+    let robot = urdf_rs::read_from_string(&pre.urdf_rs_text)
         .map_err(|e| Error::UrdfSyntax { file: f.clone(), reason: e.to_string() })?;
 
     // 2. the tree
