@@ -441,12 +441,20 @@ fn detected_and_forced_planes_give_the_same_model() {
         Err(Error::NotPlanar { reason, .. }) => assert!(reason.contains("xz plane"), "{reason}"),
         other => panic!("{other:?}"),
     }
-    // x-y (normal +z): detected from the z axes; gravity is normal to it (none in the plane,
-    // with a warning), so C is the code pendulum's C without its gravity torques
+    // x-y (normal +z): the z axes point to a plane that does not contain gravity, which
+    // detection never picks (it would drop gravity): an error that asks for the plane; forced,
+    // gravity is normal to it (none in the plane, with a warning), so C is the code pendulum's
+    // C without its gravity torques; with zero gravity detection finds it
     let text = horizontal_pendulum();
-    let (a, ra) = urdf::load(&text, &LoadOptions::default()).unwrap();
-    let (b, _) = urdf::load(&text, &plane(PlaneChoice::Xy)).unwrap();
-    assert_eq!((ra.plane.name.as_str(), ra.plane.normal, ra.plane.detected), ("xy", [0.0, 0.0, 1.0], true));
+    match urdf::load(&text, &LoadOptions::default()) {
+        Err(Error::UrdfTree { reason, .. }) => assert!(reason.contains("--plane"), "{reason}"),
+        other => panic!("{other:?}"),
+    }
+    let (a, ra) = urdf::load(&text, &plane(PlaneChoice::Xy)).unwrap();
+    let weightless = LoadOptions { gravity: [0.0; 3], ..LoadOptions::default() };
+    let (b, rb) = urdf::load(&text, &weightless).unwrap();
+    assert_eq!((ra.plane.name.as_str(), ra.plane.normal, ra.plane.detected), ("xy", [0.0, 0.0, 1.0], false));
+    assert_eq!((rb.plane.name.as_str(), rb.plane.detected), ("xy", true));
     assert_eq!(a.gravity, [0.0, 0.0]);
     assert!(ra.warnings.iter().any(|w| w.contains("no gravity")), "{:?}", ra.warnings);
     assert_eq!(dynamics_difference(&a, &b), 0.0);

@@ -622,7 +622,9 @@ fn load_text(
                 .filter(|&j| is_free(j) && robot.joints[j].joint_type == urdf_rs::JointType::Prismatic)
                 .map(axis_w)
                 .collect();
-            Plane::from_normal(detect_normal(&axes, &prismatic, options.tolerance), true)
+            let n = detect_normal(&axes, &prismatic, Vector3::from(options.gravity), options.tolerance)
+                .map_err(|reason| Error::UrdfTree { file: f.clone(), reason })?;
+            Plane::from_normal(n, true)
         }
     };
     let n = plane.n();
@@ -729,8 +731,17 @@ fn load_text(
     let gravity = plane.project(gv.into());
     b.gravity(gravity);
     let out_of_plane = gv.dot(&n).abs();
-    if out_of_plane > 1e-9 * (1.0 + gv.norm()) && plane.name == "xy" {
-        warnings.push("gravity is normal to the x-y plane: the planar model has no gravity".to_string());
+    if out_of_plane > 1e-9 * (1.0 + gv.norm()) {
+        let kept = gravity[0].hypot(gravity[1]);
+        warnings.push(if kept <= 1e-9 * (1.0 + gv.norm()) {
+            format!("gravity is normal to the {} plane: the planar model has no gravity", plane.name)
+        } else {
+            format!(
+                "gravity has a component of {out_of_plane:.4} m/s^2 normal to the {} plane, which the planar model drops (it keeps {kept:.4} of {:.4} m/s^2)",
+                plane.name,
+                gv.norm()
+            )
+        });
     }
     let root_name = robot.links[root].name.clone();
     let root_is_world = root_name == BASE;
@@ -1126,9 +1137,23 @@ fn link_is_massless(l: &Link3) -> bool {
     l.inertial.as_ref().is_none_or(|i| i.mass.value == 0.0)
 }
 
-/// The direction shared by the most revolute axes (up to sign); else from prismatic axes;
-/// else the sagittal normal.
-fn detect_normal(revolute: &[Vector3<Real>], prismatic: &[Vector3<Real>], tol: Real) -> Vector3<Real> {
+/// Step 5 with `--plane auto`: the plane normal shared by the most revolute axes (up to sign)
+/// among the normals perpendicular to gravity, so that the plane contains gravity and none of it
+/// is dropped (ties: the x-z normal, then y-z, then the first axis); else from the prismatic
+/// axes. With zero gravity every normal is a candidate (the x-y normal last). An error says why
+/// when no plane that contains gravity fits: every revolute axis, or the plane of the prismatic
+/// axes, is off the vertical (a robot that moves in the horizontal plane), which needs an
+/// explicit plane.
+///
+/// Cost: O(axes): the axes are grouped by direction in a hash map and only the most populated
+/// few directions are counted against every axis.
+fn detect_normal(
+    revolute: &[Vector3<Real>],
+    prismatic: &[Vector3<Real>],
+    gravity: Vector3<Real>,
+    tol: Real,
+) -> std::result::Result<Vector3<Real>, String> {
+    const CLUSTERS: usize = 8;
     let canonical = [-Vector3::y(), Vector3::x(), Vector3::z()];
     let orient = |v: Vector3<Real>| -> Vector3<Real> {
         // the sign that matches the canonical normal of the dominant component
@@ -1136,33 +1161,65 @@ fn detect_normal(revolute: &[Vector3<Real>], prismatic: &[Vector3<Real>], tol: R
         let c = canonical.iter().find(|c| c[k] != 0.0).expect("three canonical normals");
         if v.dot(c) < 0.0 { -v } else { v }
     };
-    let mut best: Option<(usize, Vector3<Real>)> = None;
+    let g = gravity.try_normalize(0.0);
+    let contains_gravity = |c: &Vector3<Real>| g.is_none_or(|g| c.dot(&g).abs() <= tol);
+    // the oriented axes grouped by direction (rounded to 1e-9), the most populated first
+    let mut groups: HashMap<[i64; 3], (usize, usize)> = HashMap::new();
+    for (k, a) in revolute.iter().enumerate() {
+        let o = orient(*a);
+        let key = [o.x, o.y, o.z].map(|x| (x * 1e9).round() as i64);
+        groups.entry(key).or_insert((0, k)).0 += 1;
+    }
+    let mut groups: Vec<(usize, usize)> = groups.into_values().collect();
+    groups.sort_by_key(|&(count, first)| (std::cmp::Reverse(count), first));
     let mut candidates: Vec<Vector3<Real>> = canonical.to_vec();
-    candidates.extend(revolute.iter().map(|a| orient(*a)));
-    for c in candidates {
+    candidates.extend(groups.iter().take(CLUSTERS).map(|&(_, k)| orient(revolute[k])));
+    let mut best: Option<(usize, Vector3<Real>)> = None;
+    for c in candidates.into_iter().filter(|c| contains_gravity(c)) {
         let count = revolute.iter().filter(|a| a.cross(&c).norm() <= tol).count();
         if count > 0 && best.is_none_or(|(n, _)| count > n) {
             best = Some((count, c));
         }
     }
     if let Some((_, c)) = best {
-        return c;
+        return Ok(c);
     }
-    for (i, a) in prismatic.iter().enumerate() {
-        for b in &prismatic[i + 1..] {
-            let c = a.cross(b);
-            if c.norm() > 1e-6 {
-                return orient(c.normalize());
+    let horizontal = "the robot moves in a plane that does not contain gravity; choose the plane \
+                      with --plane (xy for a robot that moves in the horizontal plane, where gravity \
+                      has no component), or lock the joints that do not move in a vertical plane";
+    if let Some(a) = revolute.first() {
+        return Err(format!(
+            "plane auto: no revolute axis is perpendicular to gravity (e.g. {}): {horizontal}",
+            fmt3(a)
+        ));
+    }
+    if let Some(a) = prismatic.first() {
+        if let Some(c) = prismatic.iter().map(|b| a.cross(b)).find(|c| c.norm() > 1e-6) {
+            let c = orient(c.normalize());
+            if contains_gravity(&c) {
+                return Ok(c);
             }
+            return Err(format!(
+                "plane auto: the prismatic axes span the plane with normal {}, which does not contain gravity: {horizontal}",
+                fmt3(&c)
+            ));
         }
+        // one prismatic direction: a plane that contains it and gravity
+        let along_gravity = g.map(|g| a.cross(&g)).filter(|c| c.norm() > 1e-6).map(|c| orient(c.normalize()));
+        let found = canonical
+            .iter()
+            .copied()
+            .chain(along_gravity)
+            .find(|c| a.dot(c).abs() <= tol && contains_gravity(c));
+        return Ok(found.unwrap_or(-Vector3::y()));
     }
-    // one prismatic axis or none: the sagittal plane if it contains them, else one that does
-    if prismatic.iter().all(|a| a.y.abs() <= tol) {
-        return -Vector3::y();
-    }
-    let a = prismatic[0];
-    let c = a.cross(&Vector3::z());
-    if c.norm() > 1e-6 { orient(c.normalize()) } else { Vector3::x() }
+    // nothing moves: the sagittal plane, or with another gravity a plane that contains it
+    Ok(canonical.iter().copied().find(|c| contains_gravity(c)).unwrap_or_else(|| {
+        let g = g.expect("a non-zero gravity");
+        orient(
+            g.cross(&Vector3::x()).try_normalize(1e-9).unwrap_or_else(|| g.cross(&Vector3::y()).normalize()),
+        )
+    }))
 }
 
 fn check_inertial(
@@ -1434,23 +1491,43 @@ mod tests {
     #[test]
     fn urdf_detection_takes_the_most_common_axis_then_the_canonical_order() {
         let tol = 1e-9;
+        let down = -Vector3::z() * 9.81;
+        let detect = |r: &[Vector3<Real>], p: &[Vector3<Real>], g: Vector3<Real>| detect_normal(r, p, g, tol);
         // two axes along +-y, one along x: the sagittal normal -y, whatever the signs
-        let n = detect_normal(&[Vector3::y(), -Vector3::y(), Vector3::x()], &[], tol);
+        let n = detect(&[Vector3::y(), -Vector3::y(), Vector3::x()], &[], down).unwrap();
         assert_eq!(n, -Vector3::y());
-        // a tie between x and z: the order x-z, y-z, x-y puts y-z (normal +x) first
-        let n = detect_normal(&[-Vector3::x(), Vector3::z()], &[], tol);
-        assert_eq!(n, Vector3::x());
-        // an oblique common axis, oriented like the canonical normal of its largest component
+        // a tie between x and z: the x-y plane does not contain gravity, y-z (normal +x) wins;
+        // without gravity the order x-z, y-z, x-y puts y-z first as well
+        assert_eq!(detect(&[-Vector3::x(), Vector3::z()], &[], down).unwrap(), Vector3::x());
+        assert_eq!(detect(&[-Vector3::x(), Vector3::z()], &[], Vector3::zeros()).unwrap(), Vector3::x());
+        // more vertical axes than horizontal ones: still the vertical plane of the horizontal axes
+        let z = Vector3::z();
+        assert_eq!(detect(&[z, z, z, Vector3::y()], &[], down).unwrap(), -Vector3::y());
+        // ... and the x-y plane only without gravity
+        assert_eq!(detect(&[z, z, z, Vector3::y()], &[], Vector3::zeros()).unwrap(), z);
+        // only vertical axes: no plane that contains gravity, an error that asks for --plane
+        let e = detect(&[z, -z], &[], down).unwrap_err();
+        assert!(e.contains("--plane") && e.contains("perpendicular to gravity"), "{e}");
+        // an oblique horizontal common axis, oriented like the canonical normal of its largest
+        // component; an oblique axis off the vertical planes is not a candidate
         let a = Vector3::new(0.6, 0.8, 0.0);
-        let n = detect_normal(&[a, a], &[Vector3::z()], tol);
+        let n = detect(&[a, a], &[Vector3::z()], down).unwrap();
         assert!((n + a).norm() < 1e-15, "{n}");
-        // prismatic axes only: their cross product (x and z span the sagittal plane)
-        let n = detect_normal(&[], &[Vector3::x(), Vector3::z()], tol);
-        assert_eq!(n, -Vector3::y());
+        let tilted = Vector3::new(0.0, 0.8, 0.6);
+        assert_eq!(detect(&[tilted, tilted, Vector3::x()], &[], down).unwrap(), Vector3::x());
+        // prismatic axes only: their cross product (x and z span the sagittal plane); x and y
+        // span the horizontal plane, which does not contain gravity
+        assert_eq!(detect(&[], &[Vector3::x(), Vector3::z()], down).unwrap(), -Vector3::y());
+        assert!(detect(&[], &[Vector3::x(), Vector3::y()], down).unwrap_err().contains("--plane"));
         // one prismatic axis out of the sagittal plane: a vertical plane that contains it
-        let n = detect_normal(&[], &[Vector3::y()], tol);
+        let n = detect(&[], &[Vector3::y()], down).unwrap();
         assert!(n.dot(&Vector3::y()).abs() < 1e-15 && n.z.abs() < 1e-15, "{n}");
         // nothing moves: the sagittal plane
-        assert_eq!(detect_normal(&[], &[], tol), -Vector3::y());
+        assert_eq!(detect(&[], &[], down).unwrap(), -Vector3::y());
+        // many axes in many directions: linear time, and the most common direction wins
+        let mut many: Vec<Vector3<Real>> =
+            (0..5000).map(|k| Vector3::new((k as Real).cos(), (k as Real).sin(), 0.0)).collect();
+        many.extend(std::iter::repeat_n(Vector3::x(), 10));
+        assert_eq!(detect(&many, &[], down).unwrap(), Vector3::x());
     }
 }

@@ -99,8 +99,23 @@ fn xacro_in(text: &str, doc: &roxmltree::Document<'_>) -> Option<String> {
     None
 }
 
+/// The line of a node on an error path (roxmltree counts from the start of the text).
 fn line_of(doc: &roxmltree::Document<'_>, node: roxmltree::Node<'_, '_>) -> u32 {
     doc.text_pos_at(node.range().start).row
+}
+
+/// The offsets of the line breaks of a text, for the line of a byte by binary search (the
+/// lines recorded for every shape would cost O(n^2) through `text_pos_at`).
+struct LineIndex(Vec<usize>);
+
+impl LineIndex {
+    fn new(text: &str) -> Self {
+        LineIndex(text.bytes().enumerate().filter(|&(_, c)| c == b'\n').map(|(k, _)| k).collect())
+    }
+
+    fn line(&self, node: Node<'_, '_>) -> u32 {
+        1 + self.0.partition_point(|&k| k < node.range().start) as u32
+    }
 }
 
 type Node<'a, 'i> = roxmltree::Node<'a, 'i>;
@@ -192,7 +207,11 @@ fn check_origin(node: Node<'_, '_>, version: (u32, u32)) -> Reason {
 
 /// A `<visual>` or `<collision>`: its origin and its one shape. `Ok(Some(line))` for a shape to
 /// keep, `Ok(None)` for one of zero size (a warning says so and it is cut out).
-fn check_shape_element(node: Node<'_, '_>, version: (u32, u32)) -> std::result::Result<Option<u32>, String> {
+fn check_shape_element(
+    node: Node<'_, '_>,
+    version: (u32, u32),
+    lines: &LineIndex,
+) -> std::result::Result<Option<u32>, String> {
     check_origin(node, version)?;
     let g = required(node, "geometry")?;
     let mut shapes = g.children().filter(|c| c.is_element());
@@ -216,7 +235,7 @@ fn check_shape_element(node: Node<'_, '_>, version: (u32, u32)) -> std::result::
             }
             // a negative scale mirrors the mesh (common in published robots); zero flattens it
             floats_attr(shape, "scale", 3)?;
-            return Ok(Some(line_of(shape.document(), shape)));
+            return Ok(Some(lines.line(shape)));
         }
         other => {
             return Err(format!(
@@ -231,7 +250,7 @@ fn check_shape_element(node: Node<'_, '_>, version: (u32, u32)) -> std::result::
     let zero = sizes
         .iter()
         .any(|(attr, v)| *v == 0.0 && !(shape.tag_name().name() == "capsule" && *attr == "length"));
-    Ok((!zero).then(|| line_of(shape.document(), shape)))
+    Ok((!zero).then(|| lines.line(shape)))
 }
 
 /// The `<inertial>` of a link: one origin, one mass with a finite non-negative value, one
@@ -389,8 +408,9 @@ pub(crate) fn pre_pass(file: &str, text: &str) -> Result<PrePass> {
     let mut joint_names = HashSet::new();
     let mut cut_shapes = HashSet::new();
     let mut unused = Vec::new();
+    let lines = LineIndex::new(text);
     for node in robot.children().filter(|n| n.is_element()) {
-        let line = line_of(&doc, node);
+        let line = lines.line(node);
         match node.tag_name().name() {
             "link" => {
                 let name = node
@@ -406,28 +426,30 @@ pub(crate) fn pre_pass(file: &str, text: &str) -> Result<PrePass> {
                     out.links_with_inertial.insert(name.clone());
                     check_inertial_element(inertial, version).map_err(|e| bad(format!("inertial: {e}")))?;
                 }
-                let mut lines = (Vec::new(), Vec::new());
+                let mut kept = (Vec::new(), Vec::new());
                 for tag in ["visual", "collision"] {
                     for g in children(node, tag) {
-                        match check_shape_element(g, version).map_err(|e| bad(format!("{tag}: {e}")))? {
+                        match check_shape_element(g, version, &lines)
+                            .map_err(|e| bad(format!("{tag}: {e}")))?
+                        {
                             Some(l) => {
                                 if tag == "visual" {
-                                    lines.0.push(l)
+                                    kept.0.push(l)
                                 } else {
-                                    lines.1.push(l)
+                                    kept.1.push(l)
                                 }
                             }
                             None => {
                                 out.warnings.push(format!(
                                     "link `{name}`: {tag} at line {}: a shape of zero size has no area; it is skipped",
-                                    line_of(&doc, g)
+                                    lines.line(g)
                                 ));
                                 cut_shapes.insert(g.range());
                             }
                         }
                     }
                 }
-                out.shape_lines.insert(name.clone(), lines);
+                out.shape_lines.insert(name.clone(), kept);
                 unused_ranges(node, &cut_shapes, &mut unused);
             }
             "joint" => {
