@@ -246,11 +246,11 @@ fn obj_mesh_cylinder_along_the_normal_rolled_box_and_visual_fallback() {
     let vis = report.geometry.shapes.iter().find(|s| s.link == "visual_link").unwrap();
     assert_eq!((vis.kind.name(), vis.source), ("disc", "visual"));
     assert!(close4(aabb_of(&m, &report, "visual_link"), [-0.1, -1.1, 0.1, -0.9], 1e-12));
-    // a missing mesh and an unsupported format: skipped, each with a warning naming the link
+    // a missing mesh and an empty COLLADA document: skipped, each with a warning naming the link
     assert_eq!(kind("missing_link"), None);
     assert_eq!(kind("dae_link"), None);
     assert!(report.warnings.iter().any(|w| w.contains("`missing_link`") && w.contains("not found")));
-    assert!(report.warnings.iter().any(|w| w.contains("`dae_link`") && w.contains("not supported")));
+    assert!(report.warnings.iter().any(|w| w.contains("`dae_link`") && w.contains("no vertices")));
     // dynamics does not need the shapes: one joint, the arm's mass only
     assert_eq!(m.nv(), 1);
     assert_eq!(m.total_mass(), 2.0);

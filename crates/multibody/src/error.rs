@@ -244,20 +244,25 @@ pub enum Error {
     },
     /// URDF joints that move subtrees without mass, all reported at once with the `--lock`
     /// arguments that weld them.
-    #[error(
-        "{file}: {} `{}` move{} subtrees with zero mass (the inertia matrix would be singular); weld them with `{locks}` or with --lock-massless (LoadOptions::lock_massless)",
-        if joints.len() == 1 { "joint" } else { "joints" },
-        joints.join("`, `"),
-        if joints.len() == 1 { "s" } else { "" }
-    )]
+    #[error("{file}: {}", massless_message(joints))]
     UrdfMasslessSubtrees {
         /// The file.
         file: String,
-        /// Every moving joint whose subtree has zero mass, in file order.
-        joints: Vec<String>,
-        /// The command-line arguments that lock them (`--lock a=0 --lock b=0`).
-        locks: String,
+        /// Every moving joint whose subtree has zero mass, in file order, with the value it can
+        /// be locked at (0, or its nearest position limit).
+        joints: Vec<(String, Real)>,
     },
+}
+
+fn massless_message(joints: &[(String, Real)]) -> String {
+    let names: Vec<&str> = joints.iter().map(|(j, _)| j.as_str()).collect();
+    format!(
+        "{} `{}` move{} subtrees with zero mass (the inertia matrix would be singular); weld them with `{}` or with --lock-massless (LoadOptions::lock_massless)",
+        if names.len() == 1 { "joint" } else { "joints" },
+        names.join("`, `"),
+        if names.len() == 1 { "s" } else { "" },
+        crate::urdf::repair::lock_arguments(joints)
+    )
 }
 
 fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {

@@ -12,9 +12,9 @@
 //!    axis lies in the plane, else the convex hull of its two projected end circles (sampled);
 //! 4. capsule -> capsule on the projected segment (exact for every orientation), a disc when
 //!    the segment projects to a point;
-//! 5. mesh (STL, binary or ASCII, and Wavefront OBJ) -> convex hull of its projected vertices
-//!    (Andrew's monotone chain, O(v log v)); other formats or unreadable files are skipped with
-//!    a warning.
+//! 5. mesh (STL, binary or ASCII, Wavefront OBJ and COLLADA, read by mesh-loader) -> convex
+//!    hull of its projected vertices (Andrew's monotone chain, O(v log v)); other formats,
+//!    unreadable files and files over the size cap are skipped with a warning.
 //!
 //! Mass properties from geometry (`mass_from_shapes`) integrate a uniform areal density over
 //! the planar shapes (parry's `mass_properties`), with the parallel-axis theorem to combine
@@ -447,71 +447,34 @@ pub fn convex_hull(points: &[[Real; 2]]) -> Vec<[Real; 2]> {
     hull
 }
 
-/// Reads the vertices of a mesh file (STL, binary or ASCII; Wavefront OBJ).
+/// Reads the vertices of a mesh file (STL, binary or ASCII; Wavefront OBJ; COLLADA).
 pub fn read_mesh_vertices(path: &Path) -> Result<Vec<[Real; 3]>, String> {
-    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
-    match ext.as_str() {
-        "stl" => read_stl(&bytes).ok_or_else(|| format!("{}: not a readable STL file", path.display())),
-        "obj" => Ok(read_obj(&String::from_utf8_lossy(&bytes))),
+    mesh_vertices(path, &bytes)
+}
+
+/// The vertices of a mesh given as the bytes of the file at `path` (whose extension names the
+/// format: `.stl`, `.obj` or `.dae`, any case), read by mesh-loader: every mesh of the file
+/// merged, COLLADA node transforms and `<unit>` applied (its `up_axis` is ignored, as ROS tools
+/// do). OBJ material libraries are not read: the shape needs the vertices only.
+pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String> {
+    let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
+    let loader = mesh_loader::Loader::default()
+        .merge_meshes(true)
+        .custom_reader(|_| Err(std::io::Error::other("material libraries are not read")));
+    let scene = match ext.as_str() {
+        "stl" => loader.load_stl_from_slice(bytes, path),
+        "obj" => loader.load_obj_from_slice(bytes, path),
+        "dae" => loader.load_collada_from_slice(bytes, path),
         other => {
-            Err(format!("{}: mesh format `.{other}` is not supported (STL and OBJ are)", path.display()))
+            return Err(format!(
+                "{}: mesh format `.{other}` is not supported (STL, OBJ and COLLADA are)",
+                path.display()
+            ));
         }
     }
-}
-
-fn read_stl(bytes: &[u8]) -> Option<Vec<[Real; 3]>> {
-    if bytes.len() >= 84 {
-        let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
-        if n.checked_mul(50).and_then(|b| b.checked_add(84)) == Some(bytes.len()) {
-            let mut v = Vec::with_capacity(3 * n);
-            for t in 0..n {
-                let base = 84 + 50 * t + 12;
-                for k in 0..3 {
-                    let o = base + 12 * k;
-                    let f = |i: usize| {
-                        f32::from_le_bytes([
-                            bytes[o + 4 * i],
-                            bytes[o + 4 * i + 1],
-                            bytes[o + 4 * i + 2],
-                            bytes[o + 4 * i + 3],
-                        ]) as Real
-                    };
-                    v.push([f(0), f(1), f(2)]);
-                }
-            }
-            return Some(v);
-        }
-    }
-    let text = std::str::from_utf8(bytes).ok()?;
-    if !text.trim_start().starts_with("solid") {
-        return None;
-    }
-    let mut v = Vec::new();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        if it.next() == Some("vertex") {
-            let c: Vec<Real> = it.take(3).filter_map(|s| s.parse().ok()).collect();
-            if c.len() == 3 {
-                v.push([c[0], c[1], c[2]]);
-            }
-        }
-    }
-    Some(v)
-}
-
-fn read_obj(text: &str) -> Vec<[Real; 3]> {
-    let mut v = Vec::new();
-    for line in text.lines() {
-        let mut it = line.split_whitespace();
-        if it.next() == Some("v") {
-            let c: Vec<Real> = it.take(3).filter_map(|s| s.parse().ok()).collect();
-            if c.len() == 3 {
-                v.push([c[0], c[1], c[2]]);
-            }
-        }
-    }
-    v
+    .map_err(|e| format!("{}: not a readable {} file ({e})", path.display(), ext.to_ascii_uppercase()))?;
+    Ok(scene.meshes.iter().flat_map(|m| m.vertices.iter()).map(|v| v.map(Real::from)).collect())
 }
 
 #[cfg(test)]
@@ -543,13 +506,17 @@ mod tests {
     fn mesh_readers() {
         let dir = std::env::temp_dir().join(format!("planar-mesh-test-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
+        // the vertices as a sorted set (a reader may repeat a vertex per face corner)
+        let read = |name: &str| -> Vec<[Real; 3]> {
+            let mut v = read_mesh_vertices(&dir.join(name)).unwrap();
+            v.sort_by(|a, b| a.partial_cmp(b).unwrap());
+            v.dedup();
+            v
+        };
         let ascii = "solid t\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 0 2 0\n\
                      endloop\nendfacet\nendsolid t\n";
         std::fs::write(dir.join("a.stl"), ascii).unwrap();
-        assert_eq!(
-            read_mesh_vertices(&dir.join("a.stl")).unwrap(),
-            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 2.0, 0.0]]
-        );
+        assert_eq!(read("a.stl"), vec![[0.0, 0.0, 0.0], [0.0, 2.0, 0.0], [1.0, 0.0, 0.0]]);
         // binary: 80-byte header, count 1, normal, three vertices, attribute
         let mut b = vec![0u8; 80];
         b.extend_from_slice(&1u32.to_le_bytes());
@@ -558,16 +525,20 @@ mod tests {
         }
         b.extend_from_slice(&[0, 0]);
         std::fs::write(dir.join("b.STL"), &b).unwrap();
-        assert_eq!(
-            read_mesh_vertices(&dir.join("b.STL")).unwrap(),
-            vec![[0.5, 0.0, 0.0], [0.0, 1.5, 0.0], [0.0, 0.0, 2.5]]
-        );
-        std::fs::write(dir.join("c.obj"), "# cube corner\nv 1 2 3\nvn 0 0 1\nv -1 0.5 2\nf 1 2 1\n").unwrap();
-        assert_eq!(read_mesh_vertices(&dir.join("c.obj")).unwrap(), vec![[1.0, 2.0, 3.0], [-1.0, 0.5, 2.0]]);
-        std::fs::write(dir.join("d.dae"), "<COLLADA/>").unwrap();
-        assert!(read_mesh_vertices(&dir.join("d.dae")).unwrap_err().contains("not supported"));
+        assert_eq!(read("b.STL"), vec![[0.0, 0.0, 2.5], [0.0, 1.5, 0.0], [0.5, 0.0, 0.0]]);
+        // OBJ: the vertices of the faces (normals and a material library are ignored)
+        std::fs::write(
+            dir.join("c.obj"),
+            "# corner\nmtllib none.mtl\nv 1 2 3\nvn 0 0 1\nv -1 0.5 2\nv 0 0 0\nf 1 2 3\n",
+        )
+        .unwrap();
+        assert_eq!(read("c.obj"), vec![[-1.0, 0.5, 2.0], [0.0, 0.0, 0.0], [1.0, 2.0, 3.0]]);
+        std::fs::write(dir.join("d.ply"), "ply").unwrap();
+        assert!(read_mesh_vertices(&dir.join("d.ply")).unwrap_err().contains("not supported"));
         std::fs::write(dir.join("e.stl"), [1u8, 2, 3]).unwrap();
         assert!(read_mesh_vertices(&dir.join("e.stl")).is_err());
+        std::fs::write(dir.join("f.dae"), "<COLLADA><broken").unwrap();
+        assert!(read_mesh_vertices(&dir.join("f.dae")).unwrap_err().contains("DAE"));
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -36,6 +36,7 @@
 //! Cost: O(size of the file + links log links).
 
 mod limits;
+pub(crate) mod repair;
 pub mod xml;
 
 use crate::error::{Error, Result};
@@ -397,7 +398,7 @@ pub fn load_builder(path_or_string: &str, options: &LoadOptions) -> Result<(Mode
     if text.trim_start().starts_with('<') {
         limits::check_size(text, "<string>", options.max_file_size)?;
         limits::check_depth(text, "<string>", options.max_depth)?;
-        load_text(text, "<string>", None, options)
+        load_welding_massless(text, "<string>", None, options)
     } else {
         let path = Path::new(path_or_string);
         let file = path_or_string.to_string();
@@ -407,7 +408,34 @@ pub fn load_builder(path_or_string: &str, options: &LoadOptions) -> Result<(Mode
         let text = limits::read_capped(path, &file, options.max_file_size)?;
         let text = text.trim_start_matches('\u{feff}');
         limits::check_depth(text, &file, options.max_depth)?;
-        load_text(text, &file, path.parent(), options)
+        load_welding_massless(text, &file, path.parent(), options)
+    }
+}
+
+/// [`load_text`], and with `lock_massless` once more with every massless subtree's joint
+/// locked, exactly as if the `--lock` arguments of the error had been given.
+fn load_welding_massless(
+    text: &str,
+    file: &str,
+    base_dir: Option<&Path>,
+    options: &LoadOptions,
+) -> Result<(Model, Report, ModelBuilder)> {
+    match load_text(text, file, base_dir, options) {
+        Err(Error::UrdfMasslessSubtrees { joints, .. }) if options.lock_massless => {
+            let mut o = options.clone();
+            o.lock_massless = false;
+            o.locks.extend(joints.iter().cloned());
+            let (model, mut report, b) = load_text(text, file, base_dir, &o)?;
+            let names: Vec<&str> = joints.iter().map(|(j, _)| j.as_str()).collect();
+            report.warnings.push(format!(
+                "--lock-massless welded {} joint(s) whose subtrees have no mass: {} (as `{}`)",
+                names.len(),
+                names.join(", "),
+                repair::lock_arguments(&joints)
+            ));
+            Ok((model, report, b))
+        }
+        other => other,
     }
 }
 
@@ -482,10 +510,11 @@ fn load_text(
     // 3. inertials and joints
     let mut links3 = Vec::with_capacity(robot.links.len());
     for l in &robot.links {
-        let inertial =
+        let mut inertial =
             if pre.links_with_inertial.contains(&l.name) { Some(l.inertial.clone()) } else { None };
-        if let Some(i) = &inertial {
-            check_inertial(&l.name, i, &mut warnings).map_err(|r| lerr(&l.name, r))?;
+        if let Some(i) = &mut inertial {
+            check_inertial(&l.name, i, options.repair_inertia, &mut warnings)
+                .map_err(|r| lerr(&l.name, r))?;
         }
         links3.push(Link3 {
             name: l.name.clone(),
@@ -561,6 +590,19 @@ fn load_text(
                     name,
                     "a multi-DoF joint can only be locked at 0 (its identity pose)".into(),
                 ));
+            }
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
+                let l = &robot.joints[j].limit;
+                // equal limits are exporters' placeholders for none (see step 9)
+                if pre.joints_with_limit.contains(name)
+                    && l.lower < l.upper
+                    && !(l.lower..=l.upper).contains(v)
+                {
+                    return Err(jerr(
+                        name,
+                        format!("locked at {v}, outside its position limits [{}, {}]", l.lower, l.upper),
+                    ));
+                }
             }
             _ => {}
         }
@@ -723,6 +765,11 @@ fn load_text(
                 }
             }
         }
+    }
+
+    let massless = massless_joints(&robot, &parent_joint, &order, &link_index, &kinds, &inertias, &pre);
+    if !massless.is_empty() {
+        return Err(Error::UrdfMasslessSubtrees { file: f.clone(), joints: massless });
     }
 
     // 9. build
@@ -1223,8 +1270,9 @@ fn detect_normal(
 }
 
 fn check_inertial(
-    _name: &str,
-    i: &urdf_rs::Inertial,
+    name: &str,
+    i: &mut urdf_rs::Inertial,
+    repair: bool,
     warnings: &mut Vec<String>,
 ) -> std::result::Result<(), String> {
     let m = i.mass.value;
@@ -1245,26 +1293,76 @@ fn check_inertial(
         }
     }
     let mat = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
-    let eig = mat.symmetric_eigenvalues();
+    let mut eig = mat.symmetric_eigenvalues();
     let scale = t.ixx.abs() + t.iyy.abs() + t.izz.abs();
-    let min = eig.min();
-    if min < -1e-9 * scale.max(1e-300) {
-        return Err(format!(
+    if eig.min() < -1e-9 * scale.max(1e-300) {
+        let found = format!(
             "inertia tensor is not positive semi-definite (eigenvalues {:.4e}, {:.4e}, {:.4e})",
             eig[0], eig[1], eig[2]
+        );
+        let half = repair::REPAIRABLE;
+        let Some((fixed, moments)) = repair::clip_to_psd(&mat) else {
+            return Err(format!(
+                "{found}: its negative principal moment is more than {half} of its largest, too far from a physical body to be repaired (fix the file)"
+            ));
+        };
+        if !repair {
+            return Err(format!(
+                "{found}; --repair-inertia (LoadOptions::repair_inertia) replaces it by the nearest positive semi-definite tensor"
+            ));
+        }
+        let t = &mut i.inertia;
+        [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz] =
+            [fixed[(0, 0)], fixed[(0, 1)], fixed[(0, 2)], fixed[(1, 1)], fixed[(1, 2)], fixed[(2, 2)]];
+        warnings.push(format!(
+            "link `{name}`: {found} repaired to the nearest positive semi-definite tensor (eigenvalues {:.4e}, {:.4e}, {:.4e}; ixx {:.4e} ixy {:.4e} ixz {:.4e} iyy {:.4e} iyz {:.4e} izz {:.4e})",
+            moments[0], moments[1], moments[2], t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz
         ));
+        eig = nalgebra::Vector3::from(moments);
     }
     let (a, b, c) = (eig[0], eig[1], eig[2]);
     let slack = 1e-6 * scale;
     if a + b + slack < c || a + c + slack < b || b + c + slack < a {
         warnings.push(format!(
-            "link `{_name}`: principal inertias {a:.4e}, {b:.4e}, {c:.4e} violate the triangle inequality (not a physical body)"
+            "link `{name}`: principal inertias {a:.4e}, {b:.4e}, {c:.4e} violate the triangle inequality (not a physical body)"
         ));
     }
     if let Some(o) = [i.origin.xyz.0, i.origin.rpy.0].iter().flatten().find(|v| !v.is_finite()) {
         return Err(format!("non-finite inertial origin {o}"));
     }
     Ok(())
+}
+
+/// The moving joints whose child's subtree has no mass (relative to the robot's total, as the
+/// builder's test), in file order, each with the value `lock_massless` welds it at.
+fn massless_joints(
+    robot: &urdf_rs::Robot,
+    parent_joint: &[Option<usize>],
+    order: &[usize],
+    link_index: &HashMap<&str, usize>,
+    kinds: &[Kind],
+    inertias: &[Inertia],
+    pre: &xml::PrePass,
+) -> Vec<(String, Real)> {
+    let mut subtree: Vec<Real> = inertias.iter().map(|i| i.m).collect();
+    for &l in order.iter().rev() {
+        if let Some(j) = parent_joint[l] {
+            subtree[link_index[robot.joints[j].parent.link.as_str()]] += subtree[l];
+        }
+    }
+    let total: Real = inertias.iter().map(|i| i.m).sum();
+    let mut out = Vec::new();
+    for (j, joint) in robot.joints.iter().enumerate() {
+        let moving = matches!(kinds[j], Kind::Revolute { .. } | Kind::Prismatic { .. } | Kind::Planar3);
+        if moving && !(subtree[link_index[joint.child.link.as_str()]] > 1e-12 * total) {
+            let limited = pre.joints_with_limit.contains(&joint.name)
+                && matches!(joint.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic)
+                && joint.limit.lower < joint.limit.upper;
+            let value = if limited { repair::lock_value(joint.limit.lower, joint.limit.upper) } else { 0.0 };
+            out.push((joint.name.clone(), value));
+        }
+    }
+    out
 }
 
 /// Step 7: mass, planar centre of mass (in the link's planar frame) and `n^T I n`.
@@ -1320,7 +1418,20 @@ fn planar_shape(
                 warnings.push(format!("link `{link}`: mesh `{filename}` not found; its shape is skipped"));
                 return None;
             };
-            match geometry::read_mesh_vertices(&path) {
+            let read = limits::read_mesh_capped(&path, options.max_mesh_size)
+                .and_then(|(bytes, size)| match size > options.max_mesh_size {
+                    true => Err(format!(
+                        "mesh `{filename}` ({}) is {size} bytes, over the cap of {} bytes (--max-mesh-size, LoadOptions::max_mesh_size)",
+                        path.display(),
+                        options.max_mesh_size
+                    )),
+                    false => geometry::mesh_vertices(&path, &bytes),
+                });
+            match read {
+                Ok(v) if v.is_empty() => {
+                    warnings.push(format!("link `{link}`: mesh `{filename}` has no vertices; skipped"));
+                    None
+                }
                 Ok(v) => {
                     let s = scale.map(|s| s.0).unwrap_or([1.0; 3]);
                     let pts: Vec<[Real; 2]> =
@@ -1344,8 +1455,11 @@ fn planar_shape(
 /// Finds a mesh: an absolute or relative path, or `package://pkg/rest` resolved by trying every
 /// suffix of `pkg/rest` below the URDF's directory, its two parents and the extra directories.
 fn resolve_mesh(filename: &str, base_dir: Option<&Path>, extra: &[PathBuf]) -> Option<PathBuf> {
-    let stripped =
-        filename.strip_prefix("package://").or_else(|| filename.strip_prefix("file://")).unwrap_or(filename);
+    // `package:///pkg/rest` (an empty package name) is `package://pkg/rest`
+    let stripped = match filename.strip_prefix("package://") {
+        Some(rest) => rest.trim_start_matches('/'),
+        None => filename.strip_prefix("file://").unwrap_or(filename),
+    };
     let p = Path::new(stripped);
     if p.is_absolute() {
         return p.is_file().then(|| p.to_path_buf());
