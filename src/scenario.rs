@@ -140,6 +140,13 @@ struct RawReduction {
     density: Option<Real>,
     #[serde(default)]
     mesh_dirs: Vec<PathBuf>,
+    #[serde(default)]
+    repair_inertia: bool,
+    #[serde(default)]
+    lock_massless: bool,
+    max_depth: Option<usize>,
+    max_file_size: Option<u64>,
+    max_mesh_size: Option<u64>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -819,10 +826,30 @@ fn load_options(
         o.locks.push((name.clone(), *v));
     }
     if let Some(t) = r.tolerance {
-        if !(t.is_finite() && t > 0.0) {
-            return Err(cx.invalid("robot.reduction.tolerance", "must be positive"));
+        if !(t > 0.0 && t <= 0.1) {
+            return Err(cx.invalid("robot.reduction.tolerance", "must be in (0, 0.1] (the sine of an angle)"));
         }
         o.tolerance = t;
+    }
+    o.repair_inertia = r.repair_inertia;
+    o.lock_massless = r.lock_massless;
+    for (key, value) in [
+        ("max_depth", r.max_depth.map(|v| v as u64)),
+        ("max_file_size", r.max_file_size),
+        ("max_mesh_size", r.max_mesh_size),
+    ] {
+        if value == Some(0) {
+            return Err(cx.invalid(&format!("robot.reduction.{key}"), "must be positive"));
+        }
+    }
+    if let Some(v) = r.max_depth {
+        o.max_depth = v;
+    }
+    if let Some(v) = r.max_file_size {
+        o.max_file_size = v;
+    }
+    if let Some(v) = r.max_mesh_size {
+        o.max_mesh_size = v;
     }
     if let Some(d) = r.density {
         if !(d.is_finite() && d > 0.0) {

@@ -23,6 +23,40 @@ pub struct ModelArgs {
     /// Areal density (kg/m^2) for links without an inertial (mass from their shapes).
     #[arg(long, value_name = "RHO")]
     pub density: Option<f64>,
+    /// Repair an inertia tensor that is slightly not positive semi-definite (nearest positive
+    /// semi-definite tensor, with a warning).
+    #[arg(long)]
+    pub repair_inertia: bool,
+    /// Weld every moving joint whose subtree has no mass (with a warning listing them).
+    #[arg(long)]
+    pub lock_massless: bool,
+    /// The deepest nesting of XML elements accepted [default: 100].
+    #[arg(long, value_name = "N")]
+    pub max_depth: Option<usize>,
+    /// The largest URDF file accepted, in bytes (suffixes K, M, G: powers of 1024) [default: 64M].
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_file_size: Option<u64>,
+    /// The largest mesh file read, in bytes (suffixes K, M, G) [default: 128M]; larger meshes
+    /// are skipped with a warning.
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    pub max_mesh_size: Option<u64>,
+}
+
+/// A byte count with an optional binary suffix: `4096`, `64K`, `64M`, `1G` (also `KiB`, `MB`...).
+pub fn parse_bytes(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let digits = t.find(|c: char| !c.is_ascii_digit()).unwrap_or(t.len());
+    let (n, unit) = t.split_at(digits);
+    let n: u64 =
+        n.parse().map_err(|_| format!("`{s}`: expected a number of bytes like 4096, 64K, 64M or 1G"))?;
+    let shift = match unit.trim().to_ascii_lowercase().as_str() {
+        "" | "b" => 0,
+        "k" | "kb" | "kib" => 10,
+        "m" | "mb" | "mib" => 20,
+        "g" | "gb" | "gib" => 30,
+        _ => return Err(format!("`{s}`: unknown unit `{unit}` (expected K, M or G)")),
+    };
+    n.checked_mul(1u64 << shift).ok_or_else(|| format!("`{s}`: too large"))
 }
 
 impl ModelArgs {
@@ -37,13 +71,19 @@ impl ModelArgs {
                 value.trim().parse().map_err(|_| format!("--lock `{l}`: `{value}` is not a number"))?;
             locks.push((name.trim().to_string(), v));
         }
+        let d = LoadOptions::default();
         Ok(LoadOptions {
             plane,
             locks,
             lock_nonplanar: self.lock_nonplanar,
             floating_base: self.floating,
             density: self.density,
-            ..LoadOptions::default()
+            repair_inertia: self.repair_inertia,
+            lock_massless: self.lock_massless,
+            max_depth: self.max_depth.unwrap_or(d.max_depth),
+            max_file_size: self.max_file_size.unwrap_or(d.max_file_size),
+            max_mesh_size: self.max_mesh_size.unwrap_or(d.max_mesh_size),
+            ..d
         })
     }
 }
@@ -59,6 +99,73 @@ pub struct Args {
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Re-root the model on this link (a body or a welded link), standing on a passive
+    /// revolute support joint at the --contact point, and show the re-rooted joint order.
+    #[arg(long, value_name = "LINK", requires = "contact")]
+    pub stance: Option<String>,
+    /// The contact point `x,y` in the stance link's planar frame (metres).
+    #[arg(long, value_name = "X,Y", requires = "stance", allow_hyphen_values = true, value_parser = parse_point)]
+    pub contact: Option<[f64; 2]>,
+}
+
+/// A planar point `x,y` of two finite numbers.
+fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let v: Vec<f64> = s
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("`{s}`: expected two numbers `x,y`"))?;
+    match v[..] {
+        [x, y] if x.is_finite() && y.is_finite() => Ok([x, y]),
+        _ => Err(format!("`{s}`: expected two finite numbers `x,y`")),
+    }
+}
+
+/// The model re-rooted on a stance link, as `planar inspect --stance` shows it.
+pub struct Stance {
+    /// The stance link.
+    pub link: String,
+    /// The contact point in its planar frame.
+    pub contact: [f64; 2],
+    /// The re-rooted model and how its joints relate to the URDF model's.
+    pub rerooted: planar::multibody::reroot::Rerooted,
+}
+
+/// Re-roots `model` as `--stance LINK --contact X,Y` ask (as a scenario's `robot.stance` does).
+pub fn stance(file: &str, model: &Model, link: &str, contact: [f64; 2]) -> Result<Stance, String> {
+    let rerooted = planar::multibody::reroot::reroot(model, link, contact, &Default::default())
+        .map_err(|e| format!("{file}: --stance {link}: {e}"))?;
+    Ok(Stance { link: link.to_string(), contact, rerooted })
+}
+
+/// Each joint of the re-rooted model: its name, type, and where it comes from.
+fn stance_joints(s: &Stance) -> Vec<(String, &'static str, String)> {
+    use planar::multibody::reroot::JointOrigin;
+    let m = &s.rerooted.model;
+    (1..m.nb)
+        .map(|i| {
+            let from = match s.rerooted.joints[i - 1] {
+                JointOrigin::Support => "support at the contact".to_string(),
+                JointOrigin::Joint { sign, .. } if sign < 0.0 => "reversed (q' = -q)".to_string(),
+                JointOrigin::Joint { .. } => "kept".to_string(),
+            };
+            (m.joint_names[i].clone(), joint_type_name(&m.joint_type[i]), from)
+        })
+        .collect()
+}
+
+/// The JSON of a re-rooted model.
+pub fn describe_stance(s: &Stance) -> Value {
+    let m = &s.rerooted.model;
+    let joints: Vec<Value> = stance_joints(s)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (name, ty, from))| {
+            json!({"index": i, "name": name, "type": ty, "parent": m.body_names[m.parent[i + 1]],
+                   "body": m.body_names[i + 1], "origin": from})
+        })
+        .collect();
+    json!({"link": s.link, "contact": s.contact, "dof": m.nv(), "joints": joints, "dropped": s.rerooted.dropped})
 }
 
 /// Loads a URDF file and turns every error into one line that names the file.
@@ -302,13 +409,47 @@ pub fn emit(s: &str) -> super::CliResult {
     }
 }
 
+/// The text of a re-rooted model.
+pub fn stance_text(s: &Stance) -> String {
+    use std::fmt::Write;
+    let m = &s.rerooted.model;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "\nre-rooted on `{}` at ({}, {}): {} degrees of freedom; dropped {}",
+        s.link,
+        s.contact[0],
+        s.contact[1],
+        m.nv(),
+        s.rerooted.dropped.join(", ")
+    );
+    let _ = writeln!(out, "  q  {:<24} {:<21} {:<40} from", "joint", "type", "parent -> body");
+    for (i, (name, ty, from)) in stance_joints(s).into_iter().enumerate() {
+        let edge = format!("{} -> {}", m.body_names[m.parent[i + 1]], m.body_names[i + 1]);
+        let _ = writeln!(out, "{i:>3}  {name:<24} {ty:<21} {edge:<40} {from}");
+    }
+    out
+}
+
 /// Runs the subcommand.
 pub fn run(args: Args) -> super::CliResult {
     let (model, report) = load(&args.robot, &args.model)?;
+    let stance = match (&args.stance, args.contact) {
+        (Some(link), Some(c)) => Some(stance(&args.robot, &model, link, c)?),
+        _ => None,
+    };
     if args.json {
-        let s = serde_json::to_string_pretty(&describe(&model, &report)).map_err(|e| e.to_string())?;
+        let mut v = describe(&model, &report);
+        if let Some(s) = &stance {
+            v["stance"] = describe_stance(s);
+        }
+        let s = serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?;
         emit(&format!("{s}\n"))
     } else {
-        emit(&text(&model, &report))
+        let mut t = text(&model, &report);
+        if let Some(s) = &stance {
+            t.push_str(&stance_text(s));
+        }
+        emit(&t)
     }
 }
