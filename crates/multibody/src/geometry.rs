@@ -453,6 +453,16 @@ pub fn read_mesh_vertices(path: &Path) -> Result<Vec<[Real; 3]>, String> {
     mesh_vertices(path, &bytes)
 }
 
+/// Whether STL bytes have the binary layout (84 + 50 bytes per triangle, the count at byte 80)
+/// and yet a header that starts with `solid`, as some exporters write.
+fn binary_stl_named_solid(bytes: &[u8]) -> bool {
+    if bytes.len() < 84 || !bytes.trim_ascii_start().starts_with(b"solid") {
+        return false;
+    }
+    let n = u32::from_le_bytes([bytes[80], bytes[81], bytes[82], bytes[83]]) as usize;
+    n.checked_mul(50).and_then(|b| b.checked_add(84)) == Some(bytes.len())
+}
+
 /// The vertices of a mesh given as the bytes of the file at `path` (whose extension names the
 /// format: `.stl`, `.obj` or `.dae`, any case), read by mesh-loader: every mesh of the file
 /// merged, COLLADA node transforms and `<unit>` applied (its `up_axis` is ignored, as ROS tools
@@ -463,7 +473,11 @@ pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String
         .merge_meshes(true)
         .custom_reader(|_| Err(std::io::Error::other("material libraries are not read")));
     let scene = match ext.as_str() {
-        "stl" => loader.load_stl_from_slice(bytes, path),
+        "stl" => match binary_stl_named_solid(bytes) {
+            // a binary STL whose 80-byte header starts with `solid` reads as ASCII: blank it
+            true => loader.load_stl_from_slice(&[&[b' '; 80][..], &bytes[80..]].concat(), path),
+            false => loader.load_stl_from_slice(bytes, path),
+        },
         "obj" => loader.load_obj_from_slice(bytes, path),
         "dae" => loader.load_collada_from_slice(bytes, path),
         other => {
@@ -526,6 +540,10 @@ mod tests {
         b.extend_from_slice(&[0, 0]);
         std::fs::write(dir.join("b.STL"), &b).unwrap();
         assert_eq!(read("b.STL"), vec![[0.0, 0.0, 2.5], [0.0, 1.5, 0.0], [0.5, 0.0, 0.0]]);
+        // the same binary file with a header that starts with `solid`, as some exporters write
+        b[..11].copy_from_slice(b"solid part ");
+        std::fs::write(dir.join("g.stl"), &b).unwrap();
+        assert_eq!(read("g.stl"), vec![[0.0, 0.0, 2.5], [0.0, 1.5, 0.0], [0.5, 0.0, 0.0]]);
         // OBJ: the vertices of the faces (normals and a material library are ignored)
         std::fs::write(
             dir.join("c.obj"),

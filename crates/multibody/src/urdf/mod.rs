@@ -1287,15 +1287,20 @@ fn check_inertial(
     if vals.iter().any(|v| !v.is_finite()) {
         return Err("non-finite inertia".into());
     }
+    let scale = t.ixx.abs() + t.iyy.abs() + t.izz.abs();
+    // a negative moment below 1e-9 of the link's rotational inertia about its own frame (the
+    // trace plus m |c|^2) is rounding in the file, as exporters leave on point masses (a zero
+    // tensor with a product of 1e-35, or ixx = -5e-20)
+    let c = Vector3::from(i.origin.xyz.0);
+    let rounding = 1e-9 * (scale + m * c.norm_squared()).max(1e-300);
     for (k, v) in [("ixx", t.ixx), ("iyy", t.iyy), ("izz", t.izz)] {
-        if v < 0.0 {
+        if v < -rounding {
             return Err(format!("negative inertia {k} = {v}"));
         }
     }
     let mat = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
     let mut eig = mat.symmetric_eigenvalues();
-    let scale = t.ixx.abs() + t.iyy.abs() + t.izz.abs();
-    if eig.min() < -1e-9 * scale.max(1e-300) {
+    if eig.min() < -rounding {
         let found = format!(
             "inertia tensor is not positive semi-definite (eigenvalues {:.4e}, {:.4e}, {:.4e})",
             eig[0], eig[1], eig[2]
@@ -1321,7 +1326,7 @@ fn check_inertial(
         eig = nalgebra::Vector3::from(moments);
     }
     let (a, b, c) = (eig[0], eig[1], eig[2]);
-    let slack = 1e-6 * scale;
+    let slack = 1e3 * rounding;
     if a + b + slack < c || a + c + slack < b || b + c + slack < a {
         warnings.push(format!(
             "link `{name}`: principal inertias {a:.4e}, {b:.4e}, {c:.4e} violate the triangle inequality (not a physical body)"
