@@ -93,3 +93,82 @@ fn forced_planes_by_name_and_by_normal() {
     assert_eq!(code, 2);
     assert!(err.contains(&file) && err.contains("is not planar"), "{err}");
 }
+
+/// `--stance LINK --contact X,Y` shows the model re-rooted on the stance link, in the joint
+/// order of `reroot` (the support first, the path to the old root reversed).
+#[test]
+fn stance_shows_the_rerooted_joint_order() {
+    use planar::multibody::reroot::reroot;
+    use planar::multibody::urdf::{self, LoadOptions};
+    let file = data("biped.urdf");
+    let v = json(&[
+        "inspect",
+        &file,
+        "--lock-nonplanar",
+        "--stance",
+        "right_foot",
+        "--contact",
+        "0.05,-0.06",
+        "--json",
+    ]);
+    let (m, _) = urdf::load(&file, &LoadOptions { lock_nonplanar: true, ..LoadOptions::default() }).unwrap();
+    let rr = reroot(&m, "right_foot", [0.05, -0.06], &Default::default()).unwrap();
+    let names: Vec<&str> =
+        v["stance"]["joints"].as_array().unwrap().iter().map(|j| j["name"].as_str().unwrap()).collect();
+    assert_eq!(names, rr.model.joint_names_in_order());
+    assert_eq!(names[0], "support");
+    assert_eq!(v["stance"]["dof"], rr.model.nv());
+    assert_eq!(
+        v["stance"]["dof"].as_u64().unwrap() as usize,
+        m.nv() - 3 + 1,
+        "the floating base becomes the support"
+    );
+    assert_eq!(v["stance"]["joints"][1]["origin"], "reversed (q' = -q)");
+    assert_eq!(v["dof"], m.nv(), "the URDF model itself is described as before");
+    let (code, text, _) =
+        run(&["inspect", &file, "--lock-nonplanar", "--stance", "right_foot", "--contact", "0.05,-0.06"]);
+    assert_eq!(code, 0);
+    assert!(text.contains("re-rooted on `right_foot`") && text.contains("support at the contact"), "{text}");
+    // a stance needs a contact point, a contact two finite numbers, and the link must exist
+    for args in [
+        vec!["--stance", "right_foot"],
+        vec!["--stance", "right_foot", "--contact", "0.1"],
+        vec!["--stance", "nowhere", "--contact", "0,0"],
+    ] {
+        let mut a = vec!["inspect", file.as_str(), "--lock-nonplanar"];
+        a.extend(args.iter());
+        let (code, _, err) = run(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+    }
+}
+
+/// The loader's options from the command line: a NaN density, a zero cap and a cap that the
+/// file exceeds are errors naming the option; `--repair-inertia` and `--lock-massless` reach the
+/// loader.
+#[test]
+fn loader_options_from_the_command_line() {
+    let file = data("triple_pendulum_neg_y.urdf");
+    let (code, _, err) = run(&["inspect", &file, "--density", "nan"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("density") && err.contains(&file), "{err}");
+    let (code, _, err) = run(&["inspect", &file, "--max-depth", "0"]);
+    assert!(code == 2 && err.contains("max_depth"), "{err}");
+    let (code, _, err) = run(&["inspect", &file, "--max-file-size", "1K"]);
+    assert!(code == 2 && err.contains("--max-file-size") && err.contains("over the limit of 1024"), "{err}");
+    let (code, _, err) = run(&["inspect", &file, "--max-file-size", "1X"]);
+    assert!(code == 2 && err.contains("unknown unit"), "{err}");
+    let v = json(&[
+        "inspect",
+        &file,
+        "--max-file-size",
+        "64M",
+        "--max-mesh-size",
+        "1M",
+        "--max-depth",
+        "10",
+        "--repair-inertia",
+        "--lock-massless",
+        "--json",
+    ]);
+    assert_eq!(v["dof"], 3);
+}

@@ -453,6 +453,31 @@ pub fn read_mesh_vertices(path: &Path) -> Result<Vec<[Real; 3]>, String> {
     mesh_vertices(path, &bytes)
 }
 
+/// COLLADA's `<asset><unit meter>` scales the whole scene, node translations included, which
+/// mesh-loader applies to the vertices only: the scale and a copy of the text with the unit set
+/// to 1, whose vertices are then scaled here (`(1, None)` when the text has no unit to change).
+fn collada_with_unit_one(bytes: &[u8]) -> (Real, Option<Vec<u8>>) {
+    let Ok(text) = std::str::from_utf8(bytes) else { return (1.0, None) };
+    let Ok(doc) = roxmltree::Document::parse(text) else { return (1.0, None) };
+    let unit = doc
+        .root_element()
+        .children()
+        .filter(|c| c.tag_name().name() == "asset")
+        .flat_map(|a| a.children())
+        .find(|c| c.tag_name().name() == "unit")
+        .and_then(|u| u.attribute_node("meter"));
+    match unit {
+        Some(a) => match a.value().trim().parse::<Real>() {
+            Ok(m) if m.is_finite() && m > 0.0 && m != 1.0 => {
+                let r = a.range_value();
+                (m, Some([&bytes[..r.start], b"1", &bytes[r.end..]].concat()))
+            }
+            _ => (1.0, None),
+        },
+        None => (1.0, None),
+    }
+}
+
 /// Whether STL bytes have the binary layout (84 + 50 bytes per triangle, the count at byte 80)
 /// and yet a header that starts with `solid`, as some exporters write.
 fn binary_stl_named_solid(bytes: &[u8]) -> bool {
@@ -479,7 +504,16 @@ pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String
             false => loader.load_stl_from_slice(bytes, path),
         },
         "obj" => loader.load_obj_from_slice(bytes, path),
-        "dae" => loader.load_collada_from_slice(bytes, path),
+        "dae" => {
+            let (unit, text) = collada_with_unit_one(bytes);
+            return loader
+                .load_collada_from_slice(text.as_deref().unwrap_or(bytes), path)
+                .map(|scene| {
+                    let v = scene.meshes.iter().flat_map(|m| m.vertices.iter());
+                    v.map(|p| p.map(|x| unit * Real::from(x))).collect()
+                })
+                .map_err(|e| format!("{}: not a readable DAE file ({e})", path.display()));
+        }
         other => {
             return Err(format!(
                 "{}: mesh format `.{other}` is not supported (STL, OBJ and COLLADA are)",
