@@ -220,7 +220,7 @@ pub enum Error {
         rotational: Vec<String>,
     },
     /// A URDF input over one of the loader's caps (nesting depth, file size).
-    #[error("{file}: line {line}: {what} over the limit of {limit}; raise it with {option}")]
+    #[error("{file}: line {line}: {what} is over the limit of {limit}; raise it with {option}")]
     UrdfLimit {
         /// The file (or `<string>`).
         file: String,
