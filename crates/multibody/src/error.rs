@@ -226,7 +226,7 @@ pub enum Error {
         file: String,
         /// The line where the limit was reached (1-based).
         line: u64,
-        /// What exceeded the cap ("nesting depth 513", "file size").
+        /// What exceeded the cap (the nesting depth reached, or the file size).
         what: String,
         /// The cap.
         limit: u64,
