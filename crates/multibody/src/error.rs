@@ -210,6 +210,74 @@ pub enum Error {
         /// The system's message.
         message: String,
     },
+    /// Several joints whose subtrees have no mass (or no rotational inertia about a revolute
+    /// axis), all reported at once; [`Error::ZeroMassSubtree`] is the same for a single joint.
+    #[error("{}", zero_mass_message(mass, rotational))]
+    ZeroMassSubtrees {
+        /// Joints whose whole subtree has zero mass (nearest the root first).
+        mass: Vec<String>,
+        /// Revolute joints whose subtree has mass but zero rotational inertia about the axis.
+        rotational: Vec<String>,
+    },
+    /// A URDF input over one of the loader's caps (nesting depth, file size).
+    #[error("{file}: line {line}: {what} is over the limit of {limit}; raise it with {option}")]
+    UrdfLimit {
+        /// The file (or `<string>`).
+        file: String,
+        /// The line where the limit was reached (1-based).
+        line: u64,
+        /// What exceeded the cap (the nesting depth reached, or the file size).
+        what: String,
+        /// The cap.
+        limit: u64,
+        /// How to raise it (the `LoadOptions` field and the command-line flag).
+        option: &'static str,
+    },
+    /// A loader option out of its range (NaN density, tolerance above 0.1, a zero cap, a joint
+    /// locked twice, ...).
+    #[error("invalid option {option}: {reason}")]
+    InvalidOption {
+        /// The option (`density`, `tolerance`, `locks`, ...).
+        option: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// URDF joints that move subtrees without mass, all reported at once with the `--lock`
+    /// arguments that weld them.
+    #[error("{file}: {}", massless_message(joints))]
+    UrdfMasslessSubtrees {
+        /// The file.
+        file: String,
+        /// Every moving joint whose subtree has zero mass, in file order, with the value it can
+        /// be locked at (0, or its nearest position limit).
+        joints: Vec<(String, Real)>,
+    },
+}
+
+fn massless_message(joints: &[(String, Real)]) -> String {
+    let names: Vec<&str> = joints.iter().map(|(j, _)| j.as_str()).collect();
+    format!(
+        "{} `{}` move{} subtrees with zero mass (the inertia matrix would be singular); weld them with `{}` or with --lock-massless (LoadOptions::lock_massless)",
+        if names.len() == 1 { "joint" } else { "joints" },
+        names.join("`, `"),
+        if names.len() == 1 { "s" } else { "" },
+        crate::urdf::repair::lock_arguments(joints)
+    )
+}
+
+fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {
+    let list = |v: &[String]| format!("`{}`", v.join("`, `"));
+    let mut parts = Vec::new();
+    if !mass.is_empty() {
+        parts.push(format!("joints {} move subtrees with zero mass", list(mass)));
+    }
+    if !rotational.is_empty() {
+        parts.push(format!(
+            "revolute joints {} move subtrees with zero rotational inertia about their axes",
+            list(rotational)
+        ));
+    }
+    format!("{}, so the inertia matrix is singular", parts.join("; "))
 }
 
 /// The crate's result type.

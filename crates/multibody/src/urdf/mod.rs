@@ -35,6 +35,8 @@
 //!
 //! Cost: O(size of the file + links log links).
 
+mod limits;
+pub(crate) mod repair;
 pub mod xml;
 
 use crate::error::{Error, Result};
@@ -109,6 +111,77 @@ pub struct LoadOptions {
     pub mesh_dirs: Vec<PathBuf>,
     /// Whether to read mesh files at all.
     pub read_meshes: bool,
+    /// The deepest nesting of XML elements accepted (`--max-depth`; a URDF nests 5 or 6 deep).
+    pub max_depth: usize,
+    /// The largest URDF file or text accepted, in bytes (`--max-file-size`).
+    pub max_file_size: u64,
+    /// The largest mesh file read, in bytes (`--max-mesh-size`); a larger mesh is skipped
+    /// with a warning naming the link, the file, its size and the cap.
+    pub max_mesh_size: u64,
+    /// Repair an inertia tensor that is slightly not positive semi-definite (its negative
+    /// principal moments clipped to zero, with a warning) instead of failing.
+    pub repair_inertia: bool,
+    /// Weld every moving joint whose subtree has no mass (with a warning listing them) instead
+    /// of failing.
+    pub lock_massless: bool,
+}
+
+/// The default nesting-depth cap.
+pub const DEFAULT_MAX_DEPTH: usize = 100;
+/// The default URDF size cap (64 MiB).
+pub const DEFAULT_MAX_FILE_SIZE: u64 = 64 << 20;
+/// The default mesh size cap (128 MiB).
+pub const DEFAULT_MAX_MESH_SIZE: u64 = 128 << 20;
+
+impl LoadOptions {
+    /// Checks every option: a finite positive density, a tolerance in (0, 0.1] (the sine of
+    /// the largest misalignment of a joint axis), finite gravity, finite lock values and no
+    /// joint locked twice, a finite non-zero plane normal, positive caps. [`load`] calls it, so
+    /// every entry point gets it.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |option: &str, reason: String| Err(Error::InvalidOption { option: option.into(), reason });
+        if let PlaneChoice::Normal(n) = &self.plane
+            && (n.iter().any(|x| !x.is_finite()) || n.iter().all(|x| *x == 0.0))
+        {
+            return bad("plane", format!("the normal {n:?} must be finite and non-zero"));
+        }
+        let mut seen: HashMap<&str, Real> = HashMap::new();
+        for (name, v) in &self.locks {
+            if !v.is_finite() {
+                return bad("locks", format!("joint `{name}`: lock value {v} is not finite"));
+            }
+            if let Some(first) = seen.insert(name.as_str(), *v) {
+                return bad("locks", format!("joint `{name}` is locked twice (at {first} and at {v})"));
+            }
+        }
+        if let Some(g) = self.gravity.iter().find(|g| !g.is_finite()) {
+            return bad("gravity", format!("{g} in {:?} is not finite", self.gravity));
+        }
+        if let Some(d) = self.density
+            && !(d.is_finite() && d > 0.0)
+        {
+            return bad("density", format!("{d} kg/m^2: an areal density must be finite and positive"));
+        }
+        if !(self.tolerance > 0.0 && self.tolerance <= 0.1) {
+            return bad(
+                "tolerance",
+                format!(
+                    "{}: the sine of an angle between a joint axis and the plane, in (0, 0.1]",
+                    self.tolerance
+                ),
+            );
+        }
+        for (option, v) in [
+            ("max_depth", self.max_depth as u64),
+            ("max_file_size", self.max_file_size),
+            ("max_mesh_size", self.max_mesh_size),
+        ] {
+            if v == 0 {
+                return bad(option, "a cap must be positive".into());
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for LoadOptions {
@@ -123,6 +196,11 @@ impl Default for LoadOptions {
             tolerance: 1e-5,
             mesh_dirs: Vec::new(),
             read_meshes: true,
+            max_depth: DEFAULT_MAX_DEPTH,
+            max_file_size: DEFAULT_MAX_FILE_SIZE,
+            max_mesh_size: DEFAULT_MAX_MESH_SIZE,
+            repair_inertia: false,
+            lock_massless: false,
         }
     }
 }
@@ -315,18 +393,49 @@ pub fn load(path_or_string: &str, options: &LoadOptions) -> Result<(Model, Repor
 /// Like [`load`], but also returns the builder (to add frames or loop joints before building
 /// again).
 pub fn load_builder(path_or_string: &str, options: &LoadOptions) -> Result<(Model, Report, ModelBuilder)> {
+    options.validate()?;
     let text = path_or_string.trim_start_matches('\u{feff}');
     if text.trim_start().starts_with('<') {
-        load_text(text, "<string>", None, options)
+        limits::check_size(text, "<string>", options.max_file_size)?;
+        limits::check_depth(text, "<string>", options.max_depth)?;
+        load_welding_massless(text, "<string>", None, options)
     } else {
         let path = Path::new(path_or_string);
         let file = path_or_string.to_string();
         if path.extension().and_then(|e| e.to_str()) == Some("xacro") {
             return Err(Error::UrdfXacro { file, reason: "the file name ends in .xacro".into() });
         }
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| Error::Io { path: file.clone(), message: e.to_string() })?;
-        load_text(&text, &file, path.parent(), options)
+        let text = limits::read_capped(path, &file, options.max_file_size)?;
+        let text = text.trim_start_matches('\u{feff}');
+        limits::check_depth(text, &file, options.max_depth)?;
+        load_welding_massless(text, &file, path.parent(), options)
+    }
+}
+
+/// [`load_text`], and with `lock_massless` once more with every massless subtree's joint
+/// locked, exactly as if the `--lock` arguments of the error had been given.
+fn load_welding_massless(
+    text: &str,
+    file: &str,
+    base_dir: Option<&Path>,
+    options: &LoadOptions,
+) -> Result<(Model, Report, ModelBuilder)> {
+    match load_text(text, file, base_dir, options) {
+        Err(Error::UrdfMasslessSubtrees { joints, .. }) if options.lock_massless => {
+            let mut o = options.clone();
+            o.lock_massless = false;
+            o.locks.extend(joints.iter().cloned());
+            let (model, mut report, b) = load_text(text, file, base_dir, &o)?;
+            let names: Vec<&str> = joints.iter().map(|(j, _)| j.as_str()).collect();
+            report.warnings.push(format!(
+                "--lock-massless welded {} joint(s) whose subtrees have no mass: {} (as `{}`)",
+                names.len(),
+                names.join(", "),
+                repair::lock_arguments(&joints)
+            ));
+            Ok((model, report, b))
+        }
+        other => other,
     }
 }
 
@@ -390,8 +499,9 @@ fn load_text(
     let mut warnings = Vec::new();
 
     // 1. read
-    let pre = xml::pre_pass(file, text)?;
-    let robot = urdf_rs::read_from_string(text)
+    let mut pre = xml::pre_pass(file, text)?;
+    warnings.append(&mut pre.warnings);
+    let robot = urdf_rs::read_from_string(&pre.urdf_rs_text)
         .map_err(|e| Error::UrdfSyntax { file: f.clone(), reason: e.to_string() })?;
 
     // 2. the tree
@@ -400,10 +510,11 @@ fn load_text(
     // 3. inertials and joints
     let mut links3 = Vec::with_capacity(robot.links.len());
     for l in &robot.links {
-        let inertial =
+        let mut inertial =
             if pre.links_with_inertial.contains(&l.name) { Some(l.inertial.clone()) } else { None };
-        if let Some(i) = &inertial {
-            check_inertial(&l.name, i, &mut warnings).map_err(|r| lerr(&l.name, r))?;
+        if let Some(i) = &mut inertial {
+            check_inertial(&l.name, i, options.repair_inertia, &mut warnings)
+                .map_err(|r| lerr(&l.name, r))?;
         }
         links3.push(Link3 {
             name: l.name.clone(),
@@ -480,6 +591,19 @@ fn load_text(
                     "a multi-DoF joint can only be locked at 0 (its identity pose)".into(),
                 ));
             }
+            urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
+                let l = &robot.joints[j].limit;
+                // equal limits are exporters' placeholders for none (see step 9)
+                if pre.joints_with_limit.contains(name)
+                    && l.lower < l.upper
+                    && !(l.lower..=l.upper).contains(v)
+                {
+                    return Err(jerr(
+                        name,
+                        format!("locked at {v}, outside its position limits [{}, {}]", l.lower, l.upper),
+                    ));
+                }
+            }
             _ => {}
         }
         lock_values.insert(name.clone(), *v);
@@ -540,7 +664,9 @@ fn load_text(
                 .filter(|&j| is_free(j) && robot.joints[j].joint_type == urdf_rs::JointType::Prismatic)
                 .map(axis_w)
                 .collect();
-            Plane::from_normal(detect_normal(&axes, &prismatic, options.tolerance), true)
+            let n = detect_normal(&axes, &prismatic, Vector3::from(options.gravity), options.tolerance)
+                .map_err(|reason| Error::UrdfTree { file: f.clone(), reason })?;
+            Plane::from_normal(n, true)
         }
     };
     let n = plane.n();
@@ -641,14 +767,28 @@ fn load_text(
         }
     }
 
+    let massless = massless_joints(&robot, &parent_joint, &order, &link_index, &kinds, &inertias, &pre);
+    if !massless.is_empty() {
+        return Err(Error::UrdfMasslessSubtrees { file: f.clone(), joints: massless });
+    }
+
     // 9. build
     let mut b = ModelBuilder::new();
     let gv = Vector3::from(options.gravity);
     let gravity = plane.project(gv.into());
     b.gravity(gravity);
     let out_of_plane = gv.dot(&n).abs();
-    if out_of_plane > 1e-9 * (1.0 + gv.norm()) && plane.name == "xy" {
-        warnings.push("gravity is normal to the x-y plane: the planar model has no gravity".to_string());
+    if out_of_plane > 1e-9 * (1.0 + gv.norm()) {
+        let kept = gravity[0].hypot(gravity[1]);
+        warnings.push(if kept <= 1e-9 * (1.0 + gv.norm()) {
+            format!("gravity is normal to the {} plane: the planar model has no gravity", plane.name)
+        } else {
+            format!(
+                "gravity has a component of {out_of_plane:.4} m/s^2 normal to the {} plane, which the planar model drops (it keeps {kept:.4} of {:.4} m/s^2)",
+                plane.name,
+                gv.norm()
+            )
+        });
     }
     let root_name = robot.links[root].name.clone();
     let root_is_world = root_name == BASE;
@@ -1044,9 +1184,23 @@ fn link_is_massless(l: &Link3) -> bool {
     l.inertial.as_ref().is_none_or(|i| i.mass.value == 0.0)
 }
 
-/// The direction shared by the most revolute axes (up to sign); else from prismatic axes;
-/// else the sagittal normal.
-fn detect_normal(revolute: &[Vector3<Real>], prismatic: &[Vector3<Real>], tol: Real) -> Vector3<Real> {
+/// Step 5 with `--plane auto`: the plane normal shared by the most revolute axes (up to sign)
+/// among the normals perpendicular to gravity, so that the plane contains gravity and none of it
+/// is dropped (ties: the x-z normal, then y-z, then the first axis); else from the prismatic
+/// axes. With zero gravity every normal is a candidate (the x-y normal last). An error says why
+/// when no plane that contains gravity fits: every revolute axis, or the plane of the prismatic
+/// axes, is off the vertical (a robot that moves in the horizontal plane), which needs an
+/// explicit plane.
+///
+/// Cost: O(axes): the axes are grouped by direction in a hash map and only the most populated
+/// few directions are counted against every axis.
+fn detect_normal(
+    revolute: &[Vector3<Real>],
+    prismatic: &[Vector3<Real>],
+    gravity: Vector3<Real>,
+    tol: Real,
+) -> std::result::Result<Vector3<Real>, String> {
+    const CLUSTERS: usize = 8;
     let canonical = [-Vector3::y(), Vector3::x(), Vector3::z()];
     let orient = |v: Vector3<Real>| -> Vector3<Real> {
         // the sign that matches the canonical normal of the dominant component
@@ -1054,38 +1208,71 @@ fn detect_normal(revolute: &[Vector3<Real>], prismatic: &[Vector3<Real>], tol: R
         let c = canonical.iter().find(|c| c[k] != 0.0).expect("three canonical normals");
         if v.dot(c) < 0.0 { -v } else { v }
     };
-    let mut best: Option<(usize, Vector3<Real>)> = None;
+    let g = gravity.try_normalize(0.0);
+    let contains_gravity = |c: &Vector3<Real>| g.is_none_or(|g| c.dot(&g).abs() <= tol);
+    // the oriented axes grouped by direction (rounded to 1e-9), the most populated first
+    let mut groups: HashMap<[i64; 3], (usize, usize)> = HashMap::new();
+    for (k, a) in revolute.iter().enumerate() {
+        let o = orient(*a);
+        let key = [o.x, o.y, o.z].map(|x| (x * 1e9).round() as i64);
+        groups.entry(key).or_insert((0, k)).0 += 1;
+    }
+    let mut groups: Vec<(usize, usize)> = groups.into_values().collect();
+    groups.sort_by_key(|&(count, first)| (std::cmp::Reverse(count), first));
     let mut candidates: Vec<Vector3<Real>> = canonical.to_vec();
-    candidates.extend(revolute.iter().map(|a| orient(*a)));
-    for c in candidates {
+    candidates.extend(groups.iter().take(CLUSTERS).map(|&(_, k)| orient(revolute[k])));
+    let mut best: Option<(usize, Vector3<Real>)> = None;
+    for c in candidates.into_iter().filter(|c| contains_gravity(c)) {
         let count = revolute.iter().filter(|a| a.cross(&c).norm() <= tol).count();
         if count > 0 && best.is_none_or(|(n, _)| count > n) {
             best = Some((count, c));
         }
     }
     if let Some((_, c)) = best {
-        return c;
+        return Ok(c);
     }
-    for (i, a) in prismatic.iter().enumerate() {
-        for b in &prismatic[i + 1..] {
-            let c = a.cross(b);
-            if c.norm() > 1e-6 {
-                return orient(c.normalize());
+    let horizontal = "the robot moves in a plane that does not contain gravity; choose the plane \
+                      with --plane (xy for a robot that moves in the horizontal plane, where gravity \
+                      has no component), or lock the joints that do not move in a vertical plane";
+    if let Some(a) = revolute.first() {
+        return Err(format!(
+            "plane auto: no revolute axis is perpendicular to gravity (e.g. {}): {horizontal}",
+            fmt3(a)
+        ));
+    }
+    if let Some(a) = prismatic.first() {
+        if let Some(c) = prismatic.iter().map(|b| a.cross(b)).find(|c| c.norm() > 1e-6) {
+            let c = orient(c.normalize());
+            if contains_gravity(&c) {
+                return Ok(c);
             }
+            return Err(format!(
+                "plane auto: the prismatic axes span the plane with normal {}, which does not contain gravity: {horizontal}",
+                fmt3(&c)
+            ));
         }
+        // one prismatic direction: a plane that contains it and gravity
+        let along_gravity = g.map(|g| a.cross(&g)).filter(|c| c.norm() > 1e-6).map(|c| orient(c.normalize()));
+        let found = canonical
+            .iter()
+            .copied()
+            .chain(along_gravity)
+            .find(|c| a.dot(c).abs() <= tol && contains_gravity(c));
+        return Ok(found.unwrap_or(-Vector3::y()));
     }
-    // one prismatic axis or none: the sagittal plane if it contains them, else one that does
-    if prismatic.iter().all(|a| a.y.abs() <= tol) {
-        return -Vector3::y();
-    }
-    let a = prismatic[0];
-    let c = a.cross(&Vector3::z());
-    if c.norm() > 1e-6 { orient(c.normalize()) } else { Vector3::x() }
+    // nothing moves: the sagittal plane, or with another gravity a plane that contains it
+    Ok(canonical.iter().copied().find(|c| contains_gravity(c)).unwrap_or_else(|| {
+        let g = g.expect("a non-zero gravity");
+        orient(
+            g.cross(&Vector3::x()).try_normalize(1e-9).unwrap_or_else(|| g.cross(&Vector3::y()).normalize()),
+        )
+    }))
 }
 
 fn check_inertial(
-    _name: &str,
-    i: &urdf_rs::Inertial,
+    name: &str,
+    i: &mut urdf_rs::Inertial,
+    repair: bool,
     warnings: &mut Vec<String>,
 ) -> std::result::Result<(), String> {
     let m = i.mass.value;
@@ -1100,32 +1287,87 @@ fn check_inertial(
     if vals.iter().any(|v| !v.is_finite()) {
         return Err("non-finite inertia".into());
     }
+    let scale = t.ixx.abs() + t.iyy.abs() + t.izz.abs();
+    // a negative moment below 1e-9 of the link's rotational inertia about its own frame (the
+    // trace plus m |c|^2) is rounding in the file, as exporters leave on point masses (a zero
+    // tensor with a product of 1e-35, or ixx = -5e-20)
+    let c = Vector3::from(i.origin.xyz.0);
+    let rounding = 1e-9 * (scale + m * c.norm_squared()).max(1e-300);
     for (k, v) in [("ixx", t.ixx), ("iyy", t.iyy), ("izz", t.izz)] {
-        if v < 0.0 {
+        if v < -rounding {
             return Err(format!("negative inertia {k} = {v}"));
         }
     }
     let mat = Matrix3::new(t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz);
-    let eig = mat.symmetric_eigenvalues();
-    let scale = t.ixx.abs() + t.iyy.abs() + t.izz.abs();
-    let min = eig.min();
-    if min < -1e-9 * scale.max(1e-300) {
-        return Err(format!(
+    let mut eig = mat.symmetric_eigenvalues();
+    if eig.min() < -rounding {
+        let found = format!(
             "inertia tensor is not positive semi-definite (eigenvalues {:.4e}, {:.4e}, {:.4e})",
             eig[0], eig[1], eig[2]
+        );
+        let half = repair::REPAIRABLE;
+        let Some((fixed, moments)) = repair::clip_to_psd(&mat) else {
+            return Err(format!(
+                "{found}: its negative principal moment is more than {half} of its largest, too far from a physical body to be repaired (fix the file)"
+            ));
+        };
+        if !repair {
+            return Err(format!(
+                "{found}; --repair-inertia (LoadOptions::repair_inertia) replaces it by the nearest positive semi-definite tensor"
+            ));
+        }
+        let t = &mut i.inertia;
+        [t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz] =
+            [fixed[(0, 0)], fixed[(0, 1)], fixed[(0, 2)], fixed[(1, 1)], fixed[(1, 2)], fixed[(2, 2)]];
+        warnings.push(format!(
+            "link `{name}`: {found} repaired to the nearest positive semi-definite tensor (eigenvalues {:.4e}, {:.4e}, {:.4e}; ixx {:.4e} ixy {:.4e} ixz {:.4e} iyy {:.4e} iyz {:.4e} izz {:.4e})",
+            moments[0], moments[1], moments[2], t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz
         ));
+        eig = nalgebra::Vector3::from(moments);
     }
     let (a, b, c) = (eig[0], eig[1], eig[2]);
-    let slack = 1e-6 * scale;
+    let slack = 1e3 * rounding;
     if a + b + slack < c || a + c + slack < b || b + c + slack < a {
         warnings.push(format!(
-            "link `{_name}`: principal inertias {a:.4e}, {b:.4e}, {c:.4e} violate the triangle inequality (not a physical body)"
+            "link `{name}`: principal inertias {a:.4e}, {b:.4e}, {c:.4e} violate the triangle inequality (not a physical body)"
         ));
     }
     if let Some(o) = [i.origin.xyz.0, i.origin.rpy.0].iter().flatten().find(|v| !v.is_finite()) {
         return Err(format!("non-finite inertial origin {o}"));
     }
     Ok(())
+}
+
+/// The moving joints whose child's subtree has no mass (relative to the robot's total, as the
+/// builder's test), in file order, each with the value `lock_massless` welds it at.
+fn massless_joints(
+    robot: &urdf_rs::Robot,
+    parent_joint: &[Option<usize>],
+    order: &[usize],
+    link_index: &HashMap<&str, usize>,
+    kinds: &[Kind],
+    inertias: &[Inertia],
+    pre: &xml::PrePass,
+) -> Vec<(String, Real)> {
+    let mut subtree: Vec<Real> = inertias.iter().map(|i| i.m).collect();
+    for &l in order.iter().rev() {
+        if let Some(j) = parent_joint[l] {
+            subtree[link_index[robot.joints[j].parent.link.as_str()]] += subtree[l];
+        }
+    }
+    let total: Real = inertias.iter().map(|i| i.m).sum();
+    let mut out = Vec::new();
+    for (j, joint) in robot.joints.iter().enumerate() {
+        let moving = matches!(kinds[j], Kind::Revolute { .. } | Kind::Prismatic { .. } | Kind::Planar3);
+        if moving && !(subtree[link_index[joint.child.link.as_str()]] > 1e-12 * total) {
+            let limited = pre.joints_with_limit.contains(&joint.name)
+                && matches!(joint.joint_type, urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic)
+                && joint.limit.lower < joint.limit.upper;
+            let value = if limited { repair::lock_value(joint.limit.lower, joint.limit.upper) } else { 0.0 };
+            out.push((joint.name.clone(), value));
+        }
+    }
+    out
 }
 
 /// Step 7: mass, planar centre of mass (in the link's planar frame) and `n^T I n`.
@@ -1181,7 +1423,20 @@ fn planar_shape(
                 warnings.push(format!("link `{link}`: mesh `{filename}` not found; its shape is skipped"));
                 return None;
             };
-            match geometry::read_mesh_vertices(&path) {
+            let read = limits::read_mesh_capped(&path, options.max_mesh_size)
+                .and_then(|(bytes, size)| match size > options.max_mesh_size {
+                    true => Err(format!(
+                        "mesh `{filename}` ({}) is {size} bytes, over the cap of {} bytes (--max-mesh-size, LoadOptions::max_mesh_size)",
+                        path.display(),
+                        options.max_mesh_size
+                    )),
+                    false => geometry::mesh_vertices(&path, &bytes),
+                });
+            match read {
+                Ok(v) if v.is_empty() => {
+                    warnings.push(format!("link `{link}`: mesh `{filename}` has no vertices; skipped"));
+                    None
+                }
                 Ok(v) => {
                     let s = scale.map(|s| s.0).unwrap_or([1.0; 3]);
                     let pts: Vec<[Real; 2]> =
@@ -1205,8 +1460,11 @@ fn planar_shape(
 /// Finds a mesh: an absolute or relative path, or `package://pkg/rest` resolved by trying every
 /// suffix of `pkg/rest` below the URDF's directory, its two parents and the extra directories.
 fn resolve_mesh(filename: &str, base_dir: Option<&Path>, extra: &[PathBuf]) -> Option<PathBuf> {
-    let stripped =
-        filename.strip_prefix("package://").or_else(|| filename.strip_prefix("file://")).unwrap_or(filename);
+    // `package:///pkg/rest` (an empty package name) is `package://pkg/rest`
+    let stripped = match filename.strip_prefix("package://") {
+        Some(rest) => rest.trim_start_matches('/'),
+        None => filename.strip_prefix("file://").unwrap_or(filename),
+    };
     let p = Path::new(stripped);
     if p.is_absolute() {
         return p.is_file().then(|| p.to_path_buf());
@@ -1352,23 +1610,43 @@ mod tests {
     #[test]
     fn urdf_detection_takes_the_most_common_axis_then_the_canonical_order() {
         let tol = 1e-9;
+        let down = -Vector3::z() * 9.81;
+        let detect = |r: &[Vector3<Real>], p: &[Vector3<Real>], g: Vector3<Real>| detect_normal(r, p, g, tol);
         // two axes along +-y, one along x: the sagittal normal -y, whatever the signs
-        let n = detect_normal(&[Vector3::y(), -Vector3::y(), Vector3::x()], &[], tol);
+        let n = detect(&[Vector3::y(), -Vector3::y(), Vector3::x()], &[], down).unwrap();
         assert_eq!(n, -Vector3::y());
-        // a tie between x and z: the order x-z, y-z, x-y puts y-z (normal +x) first
-        let n = detect_normal(&[-Vector3::x(), Vector3::z()], &[], tol);
-        assert_eq!(n, Vector3::x());
-        // an oblique common axis, oriented like the canonical normal of its largest component
+        // a tie between x and z: the x-y plane does not contain gravity, y-z (normal +x) wins;
+        // without gravity the order x-z, y-z, x-y puts y-z first as well
+        assert_eq!(detect(&[-Vector3::x(), Vector3::z()], &[], down).unwrap(), Vector3::x());
+        assert_eq!(detect(&[-Vector3::x(), Vector3::z()], &[], Vector3::zeros()).unwrap(), Vector3::x());
+        // more vertical axes than horizontal ones: still the vertical plane of the horizontal axes
+        let z = Vector3::z();
+        assert_eq!(detect(&[z, z, z, Vector3::y()], &[], down).unwrap(), -Vector3::y());
+        // ... and the x-y plane only without gravity
+        assert_eq!(detect(&[z, z, z, Vector3::y()], &[], Vector3::zeros()).unwrap(), z);
+        // only vertical axes: no plane that contains gravity, an error that asks for --plane
+        let e = detect(&[z, -z], &[], down).unwrap_err();
+        assert!(e.contains("--plane") && e.contains("perpendicular to gravity"), "{e}");
+        // an oblique horizontal common axis, oriented like the canonical normal of its largest
+        // component; an oblique axis off the vertical planes is not a candidate
         let a = Vector3::new(0.6, 0.8, 0.0);
-        let n = detect_normal(&[a, a], &[Vector3::z()], tol);
+        let n = detect(&[a, a], &[Vector3::z()], down).unwrap();
         assert!((n + a).norm() < 1e-15, "{n}");
-        // prismatic axes only: their cross product (x and z span the sagittal plane)
-        let n = detect_normal(&[], &[Vector3::x(), Vector3::z()], tol);
-        assert_eq!(n, -Vector3::y());
+        let tilted = Vector3::new(0.0, 0.8, 0.6);
+        assert_eq!(detect(&[tilted, tilted, Vector3::x()], &[], down).unwrap(), Vector3::x());
+        // prismatic axes only: their cross product (x and z span the sagittal plane); x and y
+        // span the horizontal plane, which does not contain gravity
+        assert_eq!(detect(&[], &[Vector3::x(), Vector3::z()], down).unwrap(), -Vector3::y());
+        assert!(detect(&[], &[Vector3::x(), Vector3::y()], down).unwrap_err().contains("--plane"));
         // one prismatic axis out of the sagittal plane: a vertical plane that contains it
-        let n = detect_normal(&[], &[Vector3::y()], tol);
+        let n = detect(&[], &[Vector3::y()], down).unwrap();
         assert!(n.dot(&Vector3::y()).abs() < 1e-15 && n.z.abs() < 1e-15, "{n}");
         // nothing moves: the sagittal plane
-        assert_eq!(detect_normal(&[], &[], tol), -Vector3::y());
+        assert_eq!(detect(&[], &[], down).unwrap(), -Vector3::y());
+        // many axes in many directions: linear time, and the most common direction wins
+        let mut many: Vec<Vector3<Real>> =
+            (0..5000).map(|k| Vector3::new((k as Real).cos(), (k as Real).sin(), 0.0)).collect();
+        many.extend(std::iter::repeat_n(Vector3::x(), 10));
+        assert_eq!(detect(&many, &[], down).unwrap(), Vector3::x());
     }
 }
