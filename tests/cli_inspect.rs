@@ -14,8 +14,9 @@ fn triple_pendulum_json() {
     let names: Vec<&str> =
         v["joints"].as_array().unwrap().iter().map(|j| j["name"].as_str().unwrap()).collect();
     assert_eq!(names, ["q1", "q2", "q3"]);
-    // continuous joints: no position limits (null in JSON)
-    assert!(v["joints"][0]["lower"].is_null());
+    // continuous joints: no position limits (the keys are left out; the JSON has no null)
+    assert!(v["joints"][0].get("lower").is_none() && v["joints"][0].get("effort").is_none());
+    assert!(!v.to_string().contains("null"));
     let b = &v["bodies"][2];
     assert_eq!(b["name"], "link3");
     assert!((b["mass"].as_f64().unwrap() - 0.3).abs() < 1e-15);

@@ -1,7 +1,14 @@
-//! Bounded fuzzing of the URDF loader: mutated fixture text must give a model or a typed error,
-//! never a panic (proptest turns a panic into a failing case and shrinks it).
+//! Fuzzing of the URDF loader through `planar inspect`'s own entry points: mutated fixture
+//! text is loaded with the command line's options ([`inspect::load`]) and, when it loads,
+//! described as `inspect` prints it ([`inspect::describe`], [`inspect::text`]). Every case must
+//! give a model with finite numbers and a description without `null`, or a typed error; never
+//! a panic or a hang (proptest turns a panic into a failing case and shrinks it).
+//!
+//! `PLANAR_FUZZ_CASES` sets the number of cases of each property (`scripts/fuzz.sh` runs
+//! 100,000).
 
-use planar::multibody::urdf::{self, LoadOptions};
+use planar::cli::inspect::{self, ModelArgs};
+use planar_testkit::fuzz;
 use proptest::prelude::*;
 
 const FIXTURES: [&str; 8] = [
@@ -51,83 +58,38 @@ const TOKENS: [&str; 32] = [
     "<xacro:if/>",
 ];
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Delete { at: usize, len: usize },
-    Insert { at: usize, token: usize },
-    Duplicate { at: usize, len: usize },
-    ReplaceNumber { nth: usize, token: usize },
-}
-
-fn mutation() -> impl Strategy<Value = Mutation> {
-    prop_oneof![
-        (any::<usize>(), 1usize..40).prop_map(|(at, len)| Mutation::Delete { at, len }),
-        (any::<usize>(), 0..TOKENS.len()).prop_map(|(at, token)| Mutation::Insert { at, token }),
-        (any::<usize>(), 1usize..200).prop_map(|(at, len)| Mutation::Duplicate { at, len }),
-        (any::<usize>(), 0..TOKENS.len()).prop_map(|(nth, token)| Mutation::ReplaceNumber { nth, token }),
-    ]
-}
-
-fn boundary(s: &str, at: usize) -> usize {
-    let mut i = at % (s.len() + 1);
-    while !s.is_char_boundary(i) {
-        i -= 1;
+/// Loads `text` as `planar inspect` does and checks what it would print.
+fn exercise(text: &str, args: &ModelArgs) -> Result<(), TestCaseError> {
+    // a string that does not start with '<' would be read as a path: keep it XML
+    let text = if text.trim_start().starts_with('<') { text.to_string() } else { format!("<{text}") };
+    if let Ok((model, report)) = inspect::load(&text, args) {
+        prop_assert!(model.total_mass().is_finite());
+        prop_assert!(report.links.iter().all(|l| l.mass.is_finite() && l.i_com.is_finite()));
+        let json = inspect::describe(&model, &report).to_string();
+        prop_assert!(!json.contains("null"), "{}", json);
+        let _ = inspect::text(&model, &report);
     }
-    i
+    Ok(())
 }
-
-fn apply(text: &str, m: &Mutation) -> String {
-    match *m {
-        Mutation::Delete { at, len } => {
-            let a = boundary(text, at);
-            let b = boundary(text, a + len.min(text.len() - a));
-            format!("{}{}", &text[..a], &text[b..])
-        }
-        Mutation::Insert { at, token } => {
-            let a = boundary(text, at);
-            format!("{}{}{}", &text[..a], TOKENS[token], &text[a..])
-        }
-        Mutation::Duplicate { at, len } => {
-            let a = boundary(text, at);
-            let b = boundary(text, a + len.min(text.len() - a));
-            format!("{}{}", &text[..b], &text[a..])
-        }
-        Mutation::ReplaceNumber { nth, token } => {
-            let digits: Vec<usize> =
-                text.match_indices(|c: char| c.is_ascii_digit()).map(|(i, _)| i).collect();
-            if digits.is_empty() {
-                return text.to_string();
-            }
-            let i = digits[nth % digits.len()];
-            format!("{}{}{}", &text[..i], TOKENS[token], &text[i + 1..])
-        }
-    }
-}
-
-/// Number of mutated documents fed to the loader (each with 1 to 4 mutations).
-const CASES: u32 = 10_000;
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: CASES, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(10_000), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_urdf_never_panics(
         which in 0..FIXTURES.len(),
-        mutations in proptest::collection::vec(mutation(), 1..5),
+        mutations in proptest::collection::vec(fuzz::mutation(TOKENS.len()), 1..5),
         lock_nonplanar in any::<bool>(),
         floating in any::<bool>(),
+        repair_inertia in any::<bool>(),
+        lock_massless in any::<bool>(),
     ) {
         let mut text = FIXTURES[which].to_string();
         for m in &mutations {
-            text = apply(&text, m);
+            text = fuzz::apply(&text, m, &TOKENS);
         }
-        let options = LoadOptions { lock_nonplanar, floating_base: floating, ..LoadOptions::default() };
-        // a string that does not start with '<' would be read as a path: keep it XML
-        let text = if text.trim_start().starts_with('<') { text } else { format!("<{text}") };
-        if let Ok((model, report)) = urdf::load(&text, &options) {
-            prop_assert!(model.total_mass().is_finite());
-            prop_assert!(report.links.iter().all(|l| l.mass.is_finite() && l.i_com.is_finite()));
-        }
+        let args = ModelArgs { lock_nonplanar, floating, repair_inertia, lock_massless, ..ModelArgs::default() };
+        exercise(&text, &args)?;
     }
 }
 
@@ -150,9 +112,6 @@ const VALUES: [&str; 16] = [
     "3.14159 0 0",
     "world",
 ];
-
-/// Number of well-formed documents with mutated attribute values or removed lines.
-const VALUE_CASES: u32 = 5_000;
 
 fn mutate_values(text: &str, edits: &[(usize, usize, bool)]) -> String {
     let mut s = text.to_string();
@@ -181,7 +140,7 @@ fn mutate_values(text: &str, edits: &[(usize, usize, bool)]) -> String {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: VALUE_CASES, failure_persistence: None, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: fuzz::cases(5_000), failure_persistence: None, ..ProptestConfig::default() })]
 
     #[test]
     fn mutated_values_never_panic(
@@ -191,10 +150,7 @@ proptest! {
         density in proptest::option::of(0.0f64..100.0),
     ) {
         let text = mutate_values(FIXTURES[which], &edits);
-        let options = LoadOptions { lock_nonplanar, density, ..LoadOptions::default() };
-        if let Ok((model, report)) = urdf::load(&text, &options) {
-            prop_assert!(model.total_mass().is_finite());
-            prop_assert!(report.links.iter().all(|l| l.mass.is_finite() && l.i_com.is_finite()));
-        }
+        let args = ModelArgs { lock_nonplanar, density, ..ModelArgs::default() };
+        exercise(&text, &args)?;
     }
 }

@@ -4,8 +4,9 @@ use planar::multibody::urdf::{self, JointRole, LoadOptions, PlaneChoice, Report}
 use planar::multibody::{JointType, Model};
 use serde_json::{Value, json};
 
-/// The options that say how a URDF file is reduced (shared by `inspect` and `dynamics`).
-#[derive(clap::Args, Debug, Default, Clone)]
+/// The options that say how a URDF file is reduced (shared by `inspect` and `dynamics`); the
+/// default is the command line's (`--plane auto`, nothing else).
+#[derive(clap::Args, Debug, Clone)]
 pub struct ModelArgs {
     /// The plane: xz (sagittal), xy, yz, auto, or a normal `nx,ny,nz` (world coordinates; it
     /// may start with a minus sign).
@@ -40,6 +41,23 @@ pub struct ModelArgs {
     /// are skipped with a warning.
     #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
     pub max_mesh_size: Option<u64>,
+}
+
+impl Default for ModelArgs {
+    fn default() -> Self {
+        ModelArgs {
+            plane: "auto".into(),
+            locks: Vec::new(),
+            lock_nonplanar: false,
+            floating: false,
+            density: None,
+            repair_inertia: false,
+            lock_massless: false,
+            max_depth: None,
+            max_file_size: None,
+            max_mesh_size: None,
+        }
+    }
 }
 
 /// A byte count with an optional binary suffix: `4096`, `64K`, `64M`, `1G` (also `KiB`, `MB`...).
@@ -177,11 +195,6 @@ pub fn load(file: &str, args: &ModelArgs) -> Result<(Model, Report), String> {
     })
 }
 
-/// A float for JSON: infinities and NaN become null.
-pub fn num(x: f64) -> Value {
-    if x.is_finite() { json!(x) } else { Value::Null }
-}
-
 fn joint_type_name(t: &JointType) -> &'static str {
     match t {
         JointType::Revolute => "revolute",
@@ -201,13 +214,18 @@ pub fn describe(model: &Model, report: &Report) -> Value {
                 "type": joint_type_name(&model.joint_type[i]),
                 "parent": model.body_names[model.parent[i]],
                 "body": model.body_names[i],
-                "lower": num(l.lower),
-                "upper": num(l.upper),
-                "velocity": num(l.velocity),
-                "effort": num(l.effort),
                 "damping": model.damping[i],
                 "friction": model.friction[i],
             });
+            // a limit that does not exist (infinite) is left out: JSON has no infinity, and
+            // no `null` stands in for one
+            for (key, v) in
+                [("lower", l.lower), ("upper", l.upper), ("velocity", l.velocity), ("effort", l.effort)]
+            {
+                if v.is_finite() {
+                    j[key] = json!(v);
+                }
+            }
             if let JointType::Prismatic { axis } = model.joint_type[i] {
                 j["axis"] = json!(axis);
             }
@@ -295,6 +313,10 @@ pub fn describe(model: &Model, report: &Report) -> Value {
     })
 }
 
+fn fmt_bound(x: f64) -> String {
+    if x.is_finite() { format!("{x}") } else { "unlimited".into() }
+}
+
 fn fmt_limit(lo: f64, hi: f64) -> String {
     if lo.is_finite() || hi.is_finite() { format!("[{lo:.4}, {hi:.4}]") } else { "unlimited".into() }
 }
@@ -341,8 +363,8 @@ pub fn text(model: &Model, report: &Report) -> String {
             joint_type_name(&model.joint_type[i]),
             format!("{} -> {}", model.body_names[model.parent[i]], model.body_names[i]),
             fmt_limit(l.lower, l.upper),
-            l.effort,
-            l.velocity
+            fmt_bound(l.effort),
+            fmt_bound(l.velocity)
         );
     }
     let _ = writeln!(
