@@ -210,6 +210,30 @@ pub enum Error {
         /// The system's message.
         message: String,
     },
+    /// A state outside a joint's limits where one inside them is needed (the initial state of a
+    /// simulation that enforces the limits).
+    #[error("joint `{joint}`: {what} {value} outside its limits [{lower}, {upper}]")]
+    OutsideLimits {
+        /// The joint.
+        joint: String,
+        /// "position" or "velocity".
+        what: &'static str,
+        /// The value given.
+        value: Real,
+        /// The lower limit (`-velocity` for a velocity).
+        lower: Real,
+        /// The upper limit.
+        upper: Real,
+    },
+    /// The joint-limit stops found no state within the limits (limits that the mechanism's
+    /// kinematics cannot satisfy together).
+    #[error("joint `{joint}`: the limit stop cannot be resolved: {reason}")]
+    LimitStop {
+        /// The joint.
+        joint: String,
+        /// Why.
+        reason: String,
+    },
 }
 
 /// The crate's result type.

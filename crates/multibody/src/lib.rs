@@ -2,7 +2,8 @@
 //!
 //! A planar multibody dynamics engine: planar spatial vectors (3-vectors, RBDA section 2.16),
 //! kinematic trees in regular numbering, forward kinematics, RNEA, CRBA, ABA, a tree-sparse
-//! LTDL factorisation, momentum and energy, and fixed-step simulation.
+//! LTDL factorisation, momentum and energy, and fixed-step simulation with joint limits as
+//! hard stops.
 //!
 //! Data flows one way: a [`ModelBuilder`] describes the tree and builds an immutable [`Model`];
 //! [`Data::new`] allocates every buffer once; the algorithms take `(&Model, &mut Data, ...)`,
@@ -16,6 +17,7 @@ pub mod algorithms;
 pub mod data;
 pub mod error;
 pub mod geometry;
+pub mod limits;
 pub mod loops;
 pub mod model;
 pub mod models;
@@ -38,6 +40,7 @@ pub use algorithms::momentum::{
 pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, rnea_at_poses};
 pub use data::Data;
 pub use error::{Error, ModelError, Result};
+pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};
 pub use model::{
     BASE, Coupling, Frame, JointLimits, JointSpec, JointType, LoopJoint, LoopJointType, Model, ModelBuilder,
 };
