@@ -7,7 +7,14 @@
 //! - semi-implicit (symplectic) Euler: `qd += h qdd; q += h qd`;
 //! - classical RK4 on `(q, qd)`, with the controller evaluated at every stage.
 //!
-//! [`Simulator::step`] allocates nothing; [`simulate`] records a [`Trace`].
+//! At the end of the step the joint limits act on the new state ([`crate::limits`], chosen by
+//! [`SimOptions::limits`]): a joint at or beyond a position limit and moving outward stops in
+//! an inelastic impact (`q_i` at the limit, `qd+ = qd + H^-1 E_A p` with the outward velocity
+//! 0), and a joint faster than its velocity limit is brought back to it the same way. Each
+//! contact is a [`LimitEvent`] ([`Simulator::events`], [`Trace::events`]).
+//!
+//! [`Simulator::step`] allocates nothing, with or without contacts; [`simulate`] records a
+//! [`Trace`].
 
 use crate::algorithms::aba::aba_unchecked;
 use crate::algorithms::kinematics::poses;
@@ -15,6 +22,7 @@ use crate::algorithms::ltdl::forward_dynamics_crba;
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
+use crate::limits::{LimitEvent, LimitMode, LimitStops};
 use crate::model::Model;
 use crate::spatial::{Force, Real};
 use std::io::Write;
@@ -54,6 +62,8 @@ pub struct SimOptions {
     pub damping: bool,
     /// Record every k-th step in the trace (1 = every step).
     pub record_every: usize,
+    /// Which joint limits act at the end of each step (default: position and velocity limits).
+    pub limits: LimitMode,
 }
 
 impl Default for SimOptions {
@@ -65,6 +75,7 @@ impl Default for SimOptions {
             saturate: true,
             damping: true,
             record_every: 1,
+            limits: LimitMode::Enforce,
         }
     }
 }
@@ -141,6 +152,7 @@ pub struct Simulator {
     pub tau_start: Vec<Real>,
     tau_eff: Vec<Real>,
     rk: StageBuffers,
+    stops: LimitStops,
 }
 
 impl Simulator {
@@ -155,7 +167,13 @@ impl Simulator {
             tau_start: z(),
             tau_eff: z(),
             rk: StageBuffers::new(n),
+            stops: LimitStops::with_mode(model, options.limits),
         }
+    }
+
+    /// The limit contacts of the last step (empty when no limit acted).
+    pub fn events(&self) -> &[LimitEvent] {
+        self.stops.events()
     }
 
     /// `qdd` at one stage into `qdd_out`, calling the controller; records the applied effort.
@@ -207,9 +225,10 @@ impl Simulator {
         Ok(())
     }
 
-    /// Advances `(q, qd)` from `t` by one step. Errors if `q`, `qd` or `f_ext` have the wrong
-    /// length or a non-finite entry, if the simulator was made for another model, and if the
-    /// state or the effort stops being finite.
+    /// Advances `(q, qd)` from `t` by one step, then applies the joint limits of
+    /// `options.limits` to the new state (the contacts are in [`Simulator::events`]). Errors if
+    /// `q`, `qd` or `f_ext` have the wrong length or a non-finite entry, if the simulator was
+    /// made for another model, and if the state or the effort stops being finite.
     pub fn step<F>(
         &mut self,
         model: &Model,
@@ -263,6 +282,13 @@ impl Simulator {
         if q.iter().chain(qd.iter()).any(|x| !x.is_finite()) {
             return Err(Error::Diverged { t: t + h, what: "state" });
         }
+        match self.options.limits {
+            LimitMode::Ignore => self.stops.clear_events(),
+            mode => {
+                self.stops.mode = mode;
+                self.stops.apply_tree_unchecked(model, &mut self.data, t + h, q, qd)?;
+            }
+        }
         Ok(())
     }
 }
@@ -280,6 +306,8 @@ pub struct Trace {
     pub qd: Vec<Real>,
     /// Applied efforts (after saturation) at the sample, `nv` per sample.
     pub tau: Vec<Real>,
+    /// Every limit contact of the run (of every step, recorded or not), in time order.
+    pub events: Vec<LimitEvent>,
 }
 
 impl Trace {
@@ -339,7 +367,10 @@ impl Trace {
     }
 }
 
-/// Simulates `steps` steps from `(q0, qd0)` at `t = 0` and records a trace.
+/// Simulates `steps` steps from `(q0, qd0)` at `t = 0` and records a trace with every limit
+/// contact. With the limits enforced the initial state must lie within them (a position in
+/// `[lower, upper]`, and with [`LimitMode::Enforce`] a speed within the velocity limit);
+/// otherwise [`Error::OutsideLimits`].
 pub fn simulate<F>(
     model: &Model,
     q0: &[Real],
@@ -361,6 +392,7 @@ where
     if let Some(f) = f_ext {
         ExternalForces::World(f).check(n)?;
     }
+    LimitStops::check_inside(model, options.limits, q0, qd0)?;
     let mut sim = Simulator::new(model, options);
     let mut q = q0.to_vec();
     let mut qd = qd0.to_vec();
@@ -376,6 +408,7 @@ where
         let t = k as Real * options.dt;
         let (q_before, qd_before) = (q.clone(), qd.clone());
         sim.step(model, t, &mut q, &mut qd, &mut control, f_ext)?;
+        trace.events.extend_from_slice(sim.events());
         if k % every == 0 {
             record(&mut trace, t, &q_before, &qd_before, &sim.tau_start);
         }

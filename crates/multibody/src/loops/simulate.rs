@@ -19,10 +19,16 @@
 //! 1. per stage: control efforts; damping; `phi`, `K`, `k`; `k_stab`; `G`, `g`; projected
 //!    forward dynamics ([`super::dynamics`]);
 //! 2. RK4 (or semi-implicit Euler) update of `(q, qd)`;
-//! 3. assemble `q`, project `qd`.
+//! 3. assemble `q`, project `qd`;
+//! 4. the joint limits of [`LoopSimOptions::limits`] ([`crate::limits`]): a joint at or
+//!    beyond a position limit and moving outward stops in an inelastic impact that keeps
+//!    `K qd = 0` (`qd+ = qd + G (G^T H G)^-1 G^T E_A p`), its position held at the limit while
+//!    the loops are assembled again; a joint faster than its velocity limit is brought back to
+//!    it. Each contact is a [`LimitEvent`].
 //!
-//! Cost: per step 4 (RK4) projected forward dynamics plus one assembly. [`LoopSimulator::step`]
-//! allocates nothing; [`simulate_looped`] records a [`Trace`].
+//! Cost: per step 4 (RK4) projected forward dynamics plus one assembly, and O(n) comparisons
+//! for the limits when none acts. [`LoopSimulator::step`] allocates nothing, with or without
+//! contacts; [`simulate_looped`] records a [`Trace`].
 
 use super::LoopData;
 use super::assembly::{AssemblyOptions, assemble, assemble_velocities};
@@ -30,6 +36,7 @@ use super::constraints::evaluate_constraints;
 use super::dynamics::{effective_tau, projected_unchecked};
 use super::projection::{build_g, factor_kz};
 use crate::error::{Error, Result};
+use crate::limits::{LimitEvent, LimitMode, LimitStops};
 use crate::model::Model;
 use crate::simulate::{Integrator, RK4_STAGES, StageBuffers, Trace};
 use crate::spatial::Real;
@@ -69,6 +76,9 @@ pub struct LoopSimOptions {
     pub saturate: bool,
     /// Record every k-th step in [`simulate_looped`]'s trace (1 = every step).
     pub record_every: usize,
+    /// Which joint limits act at the end of each step (default: position and velocity limits).
+    /// A position correction assembles the loops even with `project = false`.
+    pub limits: LimitMode,
 }
 
 impl Default for LoopSimOptions {
@@ -82,6 +92,7 @@ impl Default for LoopSimOptions {
             damping: true,
             saturate: true,
             record_every: 1,
+            limits: LimitMode::Enforce,
         }
     }
 }
@@ -101,6 +112,7 @@ pub struct LoopSimulator {
     pub tau_start: Vec<Real>,
     rk: StageBuffers,
     tau_d: Vec<Real>,
+    stops: LimitStops,
 }
 
 impl LoopSimulator {
@@ -122,7 +134,13 @@ impl LoopSimulator {
             tau_start: z(),
             rk: StageBuffers::new(n),
             tau_d: z(),
+            stops: LimitStops::with_mode(model, options.limits),
         }
+    }
+
+    /// The limit contacts of the last step (empty when no limit acted).
+    pub fn events(&self) -> &[LimitEvent] {
+        self.stops.events()
     }
 
     fn stage<F>(
@@ -191,8 +209,9 @@ impl LoopSimulator {
     }
 
     /// Advances `(q, qd)` from `t` by one step; `control(t, q, qd, tau, tau_loop)` writes the
-    /// tree joints' efforts and the loop motors' efforts. Afterwards `ld.residual` holds
-    /// `phi` at the new `q`.
+    /// tree joints' efforts and the loop motors' efforts; then the joint limits of
+    /// `options.limits` act on the new state (the contacts are in [`LoopSimulator::events`]).
+    /// Afterwards `ld.residual` holds `phi` at the new `q`.
     pub fn step<F>(
         &mut self,
         model: &Model,
@@ -244,6 +263,14 @@ impl LoopSimulator {
         } else {
             super::constraints::constraint_residual(model, &mut self.ld, q)?;
         }
+        match self.options.limits {
+            LimitMode::Ignore => self.stops.clear_events(),
+            mode => {
+                self.stops.mode = mode;
+                self.stops.assembly = self.options.assembly;
+                self.stops.apply_looped_unchecked(model, &mut self.ld, t + h, q, qd)?;
+            }
+        }
         Ok(())
     }
 
@@ -254,9 +281,11 @@ impl LoopSimulator {
 }
 
 /// Simulates a looped mechanism for `steps` steps from `(q0, qd0)` at `t = 0` and records a
-/// [`Trace`] (the tree efforts in its `tau` columns). The initial state must satisfy the
-/// constraints within `1e-9` (assemble it first with [`super::assemble`] or
-/// [`super::project_positions`]); otherwise [`Error::ConstraintViolated`].
+/// [`Trace`] (the tree efforts in its `tau` columns, every limit contact in its `events`). The
+/// initial state must satisfy the constraints within `1e-9` (assemble it first with
+/// [`super::assemble`] or [`super::project_positions`]); otherwise
+/// [`Error::ConstraintViolated`]. With the limits enforced it must lie within them; otherwise
+/// [`Error::OutsideLimits`].
 pub fn simulate_looped<F>(
     model: &Model,
     q0: &[Real],
@@ -274,6 +303,7 @@ where
     if !(options.dt > 0.0 && options.dt.is_finite()) {
         return Err(Error::NonFinite { what: "time step", location: format!("dt = {}", options.dt) });
     }
+    LimitStops::check_inside(model, options.limits, q0, qd0)?;
     let mut sim = LoopSimulator::new(model, options);
     let tol = 1e-9;
     let r = super::constraints::constraint_residual(model, &mut sim.ld, q0)?;
@@ -301,6 +331,7 @@ where
         let t = k as Real * options.dt;
         let (q_before, qd_before) = (q.clone(), qd.clone());
         sim.step(model, t, &mut q, &mut qd, &mut control)?;
+        trace.events.extend_from_slice(sim.events());
         if k % every == 0 {
             trace.t.push(t);
             trace.q.extend_from_slice(&q_before);
