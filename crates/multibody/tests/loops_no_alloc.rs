@@ -1,8 +1,8 @@
 //! A counting global allocator proves that the loop algorithms allocate nothing after
-//! `LoopData::new` (and the first partition).
+//! `LoopData::new` (and the first partition), the looped simulator's limit stops included.
 
 use planar_multibody::loops::mechanisms::{
-    FourBar, five_bar, four_bar_ladder, four_bar_ladder_configuration,
+    FourBar, five_bar, four_bar, four_bar_closed_form, four_bar_ladder, four_bar_ladder_configuration,
 };
 use planar_multibody::loops::{
     Actuation, AssemblyOptions, LoopData, LoopSimOptions, LoopSimulator, assemble, assemble_velocities,
@@ -61,4 +61,41 @@ fn loop_algorithms_do_not_allocate() {
         });
         assert_eq!(allocs, 0, "{} allocations for a model with {n} joints", allocs);
     }
+}
+
+/// The four-bar turning against a stop on its rocker (and a velocity limit on its crank), with
+/// the crank motor pushing it back there: impacts, resting contacts and position corrections
+/// of the looped simulator allocate nothing, nor does `LimitStops::apply_looped` on its own.
+#[test]
+fn looped_limits_do_not_allocate_with_contacts() {
+    use planar_multibody::{LimitStops, loops::Independent};
+    let p = FourBar::default();
+    let mut model = four_bar(&p).unwrap();
+    let q0 = four_bar_closed_form(&p, 2.0, true).unwrap().to_vec();
+    let rocker = model.joint_index("rocker").unwrap();
+    model.limits[rocker + 1].upper = q0[rocker] + 0.1;
+    model.limits[1].velocity = 4.0;
+    let mut ld = LoopData::with_independent(&model, Independent::Joints(vec![0])).unwrap();
+    let mut qd0 = vec![3.0, 0.0, 0.0];
+    assemble_velocities(&model, &mut ld, &q0, &mut qd0).unwrap();
+    let mut sim = LoopSimulator::new(&model, LoopSimOptions::default());
+    let mut control = |_: f64, _: &[f64], _: &[f64], tau: &mut [f64], _: &mut [f64]| tau[0] = 20.0;
+    let (mut q, mut qd) = (q0.clone(), qd0.clone());
+    // warm up: the first step chooses the partition
+    sim.step(&model, 0.0, &mut q, &mut qd, &mut control).unwrap();
+    let mut stops = LimitStops::new(&model);
+    let (mut q1, mut qd1) = (q0.clone(), qd0.clone());
+    q1[rocker] += 0.2;
+    let mut warm = LoopData::new(&model);
+    stops.apply_looped(&model, &mut warm, 0.0, &mut q0.clone(), &mut qd0.clone()).unwrap();
+    let mut events = 0;
+    let (allocs, ()) = count(|| {
+        for k in 1..800 {
+            sim.step(&model, k as f64 * 1e-3, &mut q, &mut qd, &mut control).unwrap();
+            events += sim.events().len();
+        }
+        events += stops.apply_looped(&model, &mut ld, 0.0, &mut q1, &mut qd1).unwrap().len();
+    });
+    assert!(events > 100, "{events} events");
+    assert_eq!(allocs, 0, "{allocs} allocations");
 }

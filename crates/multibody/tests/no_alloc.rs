@@ -2,7 +2,8 @@
 //! kinematics (poses, velocities, accelerations, frames, point Jacobians), centre of mass,
 //! momentum, energies, RNEA (with and without external forces in both conventions), bias and
 //! gravity forces, CRBA and selected rows, ABA, CRBA + LTDL factor + solve, and the simulator's
-//! step with both integrators and both solvers.
+//! step with both integrators and both solvers, with the joint limits enforced both without
+//! and with contacts (and the limit stops on their own).
 
 use planar_multibody::*;
 use planar_testkit::allocations as count;
@@ -93,6 +94,64 @@ fn algorithms_do_not_allocate() {
                 sim_rk4_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, None).unwrap();
             }
         });
+        assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb);
+    }
+}
+
+/// A chain and a branched tree with stops and velocity limits, driven into them: every step
+/// with a contact (impacts, resting contacts, velocity caps, several joints at once) allocates
+/// nothing, nor does `LimitStops::apply` on its own.
+#[test]
+fn limits_do_not_allocate_with_contacts() {
+    for mut model in [models::triple_pendulum(), models::sagittal_biped()] {
+        let n = model.nv();
+        let first = if model.nv() > 3 { 3 } else { 0 }; // not the floating base
+        for b in first + 1..=n {
+            model.limits[b].lower = -0.3;
+            model.limits[b].upper = 0.3;
+            model.limits[b].velocity = 2.0;
+        }
+        let mut ctrl = |t: f64, q: &[f64], qd: &[f64], u: &mut [f64]| {
+            for k in first..u.len() {
+                let r = if k % 2 == 0 { 1.0 } else { -1.0 } * (3.0 * t).sin();
+                u[k] = 30.0 * (r - q[k]) - 0.5 * qd[k];
+            }
+        };
+        let mut sims: Vec<Simulator> =
+            [(Integrator::Rk4, Solver::Aba), (Integrator::SemiImplicitEuler, Solver::Crba)]
+                .into_iter()
+                .map(|(integrator, solver)| {
+                    Simulator::new(&model, SimOptions { integrator, solver, ..SimOptions::default() })
+                })
+                .collect();
+        let mut states: Vec<(Vec<f64>, Vec<f64>)> =
+            sims.iter().map(|_| (vec![0.0; n], vec![0.0; n])).collect();
+        let mut data = Data::new(&model);
+        let mut stops = LimitStops::new(&model);
+        let (mut q1, mut qd1) = (vec![0.0; n], vec![0.0; n]);
+        let mut events = 0;
+        let mut multiple = 0;
+        let (allocs, ()) = count(|| {
+            for k in 0..600 {
+                let t = k as f64 * 1e-3;
+                for (sim, (q, qd)) in sims.iter_mut().zip(states.iter_mut()) {
+                    sim.step(&model, t, q, qd, &mut ctrl, None).unwrap();
+                    events += sim.events().len();
+                    multiple += (sim.events().len() > 1) as usize;
+                }
+            }
+            // the stops on their own, every joint at a stop and moving outward
+            for j in first..n {
+                q1[j] = if j % 2 == 0 { 0.3 } else { -0.3 };
+                qd1[j] = if j % 2 == 0 { 1.0 } else { -1.0 };
+            }
+            events += stops.apply(&model, &mut data, 0.0, &mut q1, &mut qd1).unwrap().len();
+        });
+        assert!(
+            events > 100 && multiple > 10,
+            "{} bodies: {events} events, {multiple} steps with several",
+            model.nb
+        );
         assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb);
     }
 }
