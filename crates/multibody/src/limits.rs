@@ -859,3 +859,8 @@ impl LimitStops {
         Ok(())
     }
 }
+
+/// The code blocks of `docs/joint-limits.md` run as doctests.
+#[cfg(doctest)]
+#[doc = include_str!("../../../docs/joint-limits.md")]
+pub struct JointLimitsGuide;

@@ -1,7 +1,7 @@
 //! Simulation: energy conservation of the passive triple pendulum under RK4 and its fourth
 //! order, semi-implicit Euler's first order and exact discrete solution, the control callback
 //! at every stage, external forces, damping and saturation against closed forms, both
-//! solvers, the CSV trace, input checks.
+//! solvers, the CSV trace and its limit events, input checks.
 
 use planar_multibody::*;
 
@@ -362,4 +362,27 @@ fn step_checks_its_inputs() {
     sim.options.dt = 1e-3;
     sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap();
     assert!(q != [0.1; 3] && qd.iter().all(|x| x.abs() > 0.0), "the tilted pendulum starts to fall: {q:?}");
+}
+
+/// The trace holds the limit events of every step, the steps that `record_every` skips
+/// included, in time order: those of the same run stepped by hand.
+#[test]
+fn trace_events_are_every_steps_events() {
+    let mut model = models::double_pendulum();
+    model.limits[2].lower = -0.3;
+    model.limits[2].upper = 0.3;
+    let opts = SimOptions { record_every: 7, ..Default::default() };
+    let (q0, qd0) = ([0.05, 0.0], [0.0, -2.0]);
+    let trace = simulate(&model, &q0, &qd0, 700, opts, |_, _, _, _| {}, None).unwrap();
+    let mut sim = Simulator::new(&model, opts);
+    let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
+    let mut events = Vec::new();
+    for k in 0..700 {
+        sim.step(&model, k as f64 * opts.dt, &mut q, &mut qd, &mut |_, _, _, _| {}, None).unwrap();
+        events.extend_from_slice(sim.events());
+        assert!(sim.events().iter().all(|e| (e.t - (k + 1) as f64 * opts.dt).abs() < 1e-12));
+    }
+    assert!(events.len() > 10, "{}", events.len());
+    assert_eq!(trace.events, events);
+    assert_eq!(trace.q_at(trace.len() - 1), &q[..]);
 }
