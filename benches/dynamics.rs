@@ -1,6 +1,8 @@
 //! Criterion benchmarks of the core engine: forward kinematics, CRBA, RNEA, ABA,
 //! CRBA + LTDL + solve, centre of mass and momentum on revolute chains (N = 3 .. 48), the
 //! sagittal biped and the paper's triple pendulum. States are cycled from a fixed random set.
+//! `simulator_step`: one RK4 step of the triple pendulum with its joint limits ignored,
+//! enforced without a contact, and enforced with all three joints resting on their stops.
 //!
 //! Run: `cargo bench --bench dynamics` (add `-- crba` to filter).
 
@@ -79,5 +81,42 @@ fn bench(c: &mut Criterion) {
     group!("momentum", |m, d, s, k| momentum(m, &mut d, &s.q[k], &s.qd[k]).ok());
 }
 
-criterion_group!(benches, bench);
+/// `Simulator::step` on the swinging triple pendulum (no contact: limits ignored, or enforced
+/// at +-100 rad), and held by its motors against stops at +-0.5 rad (a contact at every joint
+/// in every step).
+fn simulator(c: &mut Criterion) {
+    let mut g = c.benchmark_group("simulator_step");
+    g.warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_millis(1000)).sample_size(40);
+    let cases = [
+        ("ignored", 100.0, LimitMode::Ignore),
+        ("no_contact", 100.0, LimitMode::Enforce),
+        ("resting", 0.5, LimitMode::Enforce),
+    ];
+    for (label, limit, mode) in cases {
+        let mut model = models::triple_pendulum();
+        for l in model.limits.iter_mut().skip(1) {
+            l.lower = -limit;
+            l.upper = limit;
+        }
+        let mut sim = Simulator::new(&model, SimOptions { limits: mode, ..SimOptions::default() });
+        let (mut q, mut qd) = if limit < 1.0 {
+            (vec![0.5; 3], vec![0.0; 3])
+        } else {
+            (vec![std::f64::consts::PI - 0.8, 0.3, -0.2], vec![0.0, 0.5, 0.0])
+        };
+        let push = if limit < 1.0 { 5.0 } else { 0.0 };
+        let mut ctrl = |_: f64, _: &[f64], _: &[f64], u: &mut [f64]| u.iter_mut().for_each(|x| *x = push);
+        let mut t = 0.0;
+        g.bench_function(BenchmarkId::from_parameter(label), |b| {
+            b.iter(|| {
+                sim.step(&model, t, &mut q, &mut qd, &mut ctrl, None).unwrap();
+                t += 1e-3;
+                black_box(sim.events().len())
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, simulator);
 criterion_main!(benches);

@@ -56,8 +56,8 @@
 //!    `qd += M E p`;
 //! 5. record one [`LimitEvent`] per stop and per velocity limit that acted.
 //!
-//! The box problem: start with no active joint; repeat: take the lowest-indexed joint that
-//! violates its condition (a free one outside its bounds becomes active at that bound, an
+//! The box problem: start with the joints outside their bounds active; repeat: take the
+//! lowest-indexed joint that violates its condition (a free one outside its bounds becomes active at that bound, an
 //! active one whose impulse pulls becomes free), solve `W_AA p_A = bound_A - x_A` by Cholesky
 //! (with a tiny diagonal shift if two active joints of a loop are dependent) and update
 //! `x = x0 + M E_A p_A`.
@@ -274,13 +274,32 @@ impl BoxProblem {
 
     /// Solves the problem from `x0` with the bounds in `lo`, `hi` (set by the caller); a free
     /// joint violates its bound when it is beyond it by more than `eps`. The result is in
-    /// `x`, `p` and `side`.
+    /// `x`, `p` and `side`. Murty's least-index rule terminates from any starting set for a
+    /// positive definite W; the pivot count bounds it anyway.
     fn solve(&mut self, model: &Model, x0: &[Real], inv: &Inverse, eps: Real) -> Result<()> {
         let n = self.n;
         self.side.fill(Side::Free);
         self.have.fill(false);
         self.p.fill(0.0);
         self.x.copy_from_slice(x0);
+        // start from every joint outside its bounds (usually the solution), then pivot
+        let mut any = false;
+        for j in 0..n {
+            let s = if x0[j] < self.lo[j] - eps {
+                Side::Lo
+            } else if x0[j] > self.hi[j] + eps {
+                Side::Hi
+            } else {
+                continue;
+            };
+            self.side[j] = s;
+            inv.column(j, &mut self.cols[j * n..(j + 1) * n], &mut self.tmp);
+            self.have[j] = true;
+            any = true;
+        }
+        if any {
+            self.solve_active(x0, model)?;
+        }
         let max_pivots = 10 * n + 10;
         let mut last = 0;
         for _ in 0..max_pivots {
@@ -568,6 +587,7 @@ impl LimitStops {
     }
 
     /// [`LimitStops::apply`] for a simulator that checked the sizes and the state.
+    #[inline]
     pub(crate) fn apply_tree_unchecked(
         &mut self,
         model: &Model,
@@ -580,6 +600,7 @@ impl LimitStops {
     }
 
     /// [`LimitStops::apply_looped`] for a simulator that checked the sizes and the state.
+    #[inline]
     pub(crate) fn apply_looped_unchecked(
         &mut self,
         model: &Model,
@@ -602,7 +623,8 @@ impl LimitStops {
         if self.mode == LimitMode::Enforce { model.limits[j + 1].velocity } else { Real::INFINITY }
     }
 
-    /// Step 1: whether any limit acts on `(q, qd)`.
+    /// Step 1: whether any limit acts on `(q, qd)`: a joint beyond a position limit, at one and
+    /// moving outward, or (with [`LimitMode::Enforce`]) faster than its velocity limit.
     #[inline]
     fn touches(&self, model: &Model, q: &[Real], qd: &[Real]) -> bool {
         let tol = self.position_tol;
@@ -611,8 +633,7 @@ impl LimitStops {
         for (l, (&x, &v)) in model.limits[1..].iter().zip(q.iter().zip(qd)) {
             let beyond = (x < l.lower) | (x > l.upper);
             let outward = ((x - l.lower <= tol) & (v < 0.0)) | ((l.upper - x <= tol) & (v > 0.0));
-            let fast = speed & (v.abs() > l.velocity);
-            any |= beyond | outward | fast;
+            any |= beyond | outward | (speed & (v.abs() > l.velocity));
         }
         any
     }
@@ -681,12 +702,26 @@ impl LimitStops {
         }
     }
 
-    /// Steps 2-5.
+    /// Step 1, then steps 2-5 if a limit acts.
+    #[inline]
     fn run(&mut self, model: &Model, target: Target, t: Real, q: &mut [Real], qd: &mut [Real]) -> Result<()> {
         self.events.clear();
         if self.mode == LimitMode::Ignore || !self.touches(model, q, qd) {
             return Ok(());
         }
+        self.correct(model, target, t, q, qd)
+    }
+
+    /// Steps 2-5, out of line: the step without a contact is only the test in [`Self::run`].
+    #[inline(never)]
+    fn correct(
+        &mut self,
+        model: &Model,
+        target: Target,
+        t: Real,
+        q: &mut [Real],
+        qd: &mut [Real],
+    ) -> Result<()> {
         // a looped model's LoopData without constraint rows is a tree
         let mut target = match target {
             Target::Loops(ld) if ld.rows == 0 => Target::Tree(&mut ld.tree),
