@@ -531,9 +531,10 @@ fn inconsistent_looped_limits_are_an_error() {
 
 /// One looped impact against the dense KKT system with H, K and the stopped joint's row, with
 /// the stopped joint dependent (the engine's choice) and independent (the user's): the same
-/// post-impact velocity, `K qd+ = 0`, and the stopped joint's outward rate 0. Gravity off and
-/// a mechanism with two degrees of freedom (a four-bar whose crank carries a free pendulum)
-/// so that the impact does not stop everything.
+/// post-impact velocity, `K qd+ = 0`, and the stopped joint's outward rate 0. Then a second
+/// stop: released when it would pull, joined when the first impulse pushes its joint past it.
+/// Gravity off and a mechanism with two degrees of freedom (a four-bar whose crank carries a
+/// free pendulum) so that one impact does not stop everything.
 #[test]
 fn looped_impact_is_the_kkt_solution_with_h_and_k() {
     let p = FourBar::default();
@@ -582,6 +583,43 @@ fn looped_impact_is_the_kkt_solution_with_h_and_k() {
         let kqd = (&ld.k_mat * DVector::from_column_slice(&qds)).amax();
         assert!(kqd < 1e-13 && qds[rocker].abs() < 1e-13, "{kqd:e}, {}", qds[rocker]);
         assert_eq!(qs, q, "at the stop already: no position change");
+    }
+    // the swing joint at a stop too. The rocker's impulse reverses the swing (the fixture),
+    // so a stop on the side the swing moves to before the impact would have to pull: it is
+    // released and the result is the one-contact solution; a stop on the other side is
+    // passed by the rocker's impulse alone, so it joins and both stop.
+    assert!(want[swing] * qd_in[swing] < 0.0, "the fixture: {} then {}", qd_in[swing], want[swing]);
+    let one = want.clone();
+    for toward_before in [true, false] {
+        let mut model = model.clone();
+        let upper = (qd_in[swing] > 0.0) == toward_before;
+        if upper {
+            model.limits[swing + 1].upper = q[swing];
+        } else {
+            model.limits[swing + 1].lower = q[swing];
+        }
+        let mut a2 = DMatrix::zeros(4, 4);
+        a2.view_mut((0, 0), (3, 4)).copy_from(&a);
+        a2[(3, swing)] = 1.0;
+        let (both, lambda) = kkt_impact(&hm, &qd_in, &a2, &[0.0; 4]);
+        let pushes = |l: f64, upper: bool| if upper { l < 0.0 } else { l > 0.0 };
+        assert_eq!(pushes(lambda[3], upper), !toward_before, "the fixture: {lambda:?}");
+        let mut ld = LoopData::new(&model);
+        let (mut qs, mut qds) = (q.clone(), qd_in.clone());
+        let events =
+            LimitStops::new(&model).apply_looped(&model, &mut ld, 0.0, &mut qs, &mut qds).unwrap().to_vec();
+        let joints: Vec<usize> = events.iter().map(|e| e.joint).collect();
+        if toward_before {
+            assert_eq!(joints, [rocker], "the pulling stop is released");
+            assert!(max_diff(&qds, &one) < 1e-12, "{qds:?} vs {one:?}");
+        } else {
+            assert_eq!(joints, [rocker, swing], "the swing joins");
+            assert!(max_diff(&qds, &both) < 1e-12 && qds.iter().all(|v| v.abs() < 1e-12), "{qds:?}");
+            assert!(pushes(lambda[2], up));
+            for (e, l) in events.iter().zip(&lambda[2..]) {
+                assert!((e.impulse - l).abs() < 1e-9 * l.abs(), "{} vs {l}", e.impulse);
+            }
+        }
     }
 }
 
