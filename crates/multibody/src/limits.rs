@@ -587,7 +587,7 @@ impl LimitStops {
     }
 
     /// [`LimitStops::apply`] for a simulator that checked the sizes and the state.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn apply_tree_unchecked(
         &mut self,
         model: &Model,
@@ -623,19 +623,33 @@ impl LimitStops {
         if self.mode == LimitMode::Enforce { model.limits[j + 1].velocity } else { Real::INFINITY }
     }
 
-    /// Step 1: whether any limit acts on `(q, qd)`: a joint beyond a position limit, at one and
-    /// moving outward, or (with [`LimitMode::Enforce`]) faster than its velocity limit.
-    #[inline]
+    /// Step 1: whether any limit acts on `(q, qd)`. A joint near a position limit or faster
+    /// than its velocity limit (three comparisons, the only work without a contact) goes on to
+    /// the exact test: beyond a position limit, at one and moving outward, or (with
+    /// [`LimitMode::Enforce`]) faster than its velocity limit.
+    #[inline(always)]
     fn touches(&self, model: &Model, q: &[Real], qd: &[Real]) -> bool {
         let tol = self.position_tol;
-        let speed = self.mode == LimitMode::Enforce;
-        let mut any = false;
-        for (l, (&x, &v)) in model.limits[1..].iter().zip(q.iter().zip(qd)) {
-            let beyond = (x < l.lower) | (x > l.upper);
-            let outward = ((x - l.lower <= tol) & (v < 0.0)) | ((l.upper - x <= tol) & (v > 0.0));
-            any |= beyond | outward | (speed & (v.abs() > l.velocity));
+        let n = q.len().min(qd.len());
+        let limits = &model.limits[1..=n];
+        let mut near = false;
+        for j in 0..n {
+            let (l, x, v) = (&limits[j], q[j], qd[j]);
+            near |= (x - l.lower <= tol) | (l.upper - x <= tol) | (v.abs() > l.velocity);
         }
-        any
+        near && self.touches_exactly(model, q, qd)
+    }
+
+    /// Step 1's exact test, on the rare step with a joint near a limit.
+    #[cold]
+    fn touches_exactly(&self, model: &Model, q: &[Real], qd: &[Real]) -> bool {
+        let tol = self.position_tol;
+        let speed = self.mode == LimitMode::Enforce;
+        model.limits[1..].iter().zip(q.iter().zip(qd)).any(|(l, (&x, &v))| {
+            let beyond = x < l.lower || x > l.upper;
+            let outward = (x - l.lower <= tol && v < 0.0) || (l.upper - x <= tol && v > 0.0);
+            beyond || outward || (speed && v.abs() > l.velocity)
+        })
     }
 
     /// Step 2: the metric at `q`.
@@ -703,7 +717,7 @@ impl LimitStops {
     }
 
     /// Step 1, then steps 2-5 if a limit acts.
-    #[inline]
+    #[inline(always)]
     fn run(&mut self, model: &Model, target: Target, t: Real, q: &mut [Real], qd: &mut [Real]) -> Result<()> {
         self.events.clear();
         if self.mode == LimitMode::Ignore || !self.touches(model, q, qd) {
