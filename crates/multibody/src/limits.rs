@@ -187,9 +187,9 @@ fn g_times(g: &DMatrix<Real>, d: usize, u: &[Real], out: &mut [Real]) {
 }
 
 /// Cholesky factor `A = L L^T` of the leading k x k block of the column-major `a` (leading
-/// dimension k), lower triangle in place; errors with the index of the first pivot below
-/// `rel_tol` times the largest diagonal entry.
-fn chol_factor(a: &mut [Real], k: usize, rel_tol: Real) -> std::result::Result<(), usize> {
+/// dimension k), lower triangle in place; errors with the index and the relative value of the
+/// first pivot below `rel_tol` times the largest diagonal entry.
+fn chol_factor(a: &mut [Real], k: usize, rel_tol: Real) -> std::result::Result<(), (usize, Real)> {
     let dmax = (0..k).map(|i| a[i + i * k]).fold(0.0, Real::max);
     for j in 0..k {
         let mut dj = a[j + j * k];
@@ -198,7 +198,7 @@ fn chol_factor(a: &mut [Real], k: usize, rel_tol: Real) -> std::result::Result<(
         }
         // `!(d > x)` also catches NaN
         if !(dj > rel_tol * dmax) {
-            return Err(j);
+            return Err((j, dj / dmax.max(Real::MIN_POSITIVE)));
         }
         let l = dj.sqrt();
         a[j + j * k] = l;
@@ -423,7 +423,7 @@ impl LoopMetric {
             }
         }
         chol_factor(&mut self.chol, d, 1e-14)
-            .map_err(|a| Error::SingularInertia { index: ld.y_idx[a], pivot: 0.0 })
+            .map_err(|(a, pivot)| Error::SingularInertia { index: ld.y_idx[a], pivot })
     }
 
     /// `qd = G (G^T H G)^-1 G^T mom`: the velocity on the constraints whose generalized
@@ -477,8 +477,8 @@ enum Target<'a> {
 pub struct LimitStops {
     /// Which limits are enforced (default [`LimitMode::Enforce`]).
     pub mode: LimitMode,
-    /// A joint within this distance of a position limit is at it (rad or m); also the accuracy
-    /// of a looped mechanism's position correction.
+    /// A joint within this distance of a position limit is at it (rad or m, non-negative);
+    /// also the accuracy of a looped mechanism's position correction.
     pub position_tol: Real,
     /// The assembly of a looped mechanism's position correction.
     pub assembly: AssemblyOptions,
