@@ -16,7 +16,7 @@
 //! exist (no fall, no effort limit) is left out.
 
 use crate::balance::experiment::{Summary, Trace};
-use crate::multibody::{Data, Model, Real, forward_kinematics};
+use crate::multibody::{Data, LimitKind, Model, Real, forward_kinematics};
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -93,7 +93,10 @@ pub fn save_csv(trace: &Trace, path: &Path) -> Result<(), ReportError> {
 /// `min_reaction_y`, `gv_min_abs`, `final_cx`, `duration`, `loop_residual`, `segments`
 /// (`t_start`, `t_end`, `y1_min`, `y1_max`, `y1_start`, `max_tracking_error`,
 /// `max_tracking_error_without_feedforward` with the comparison run, `gv_min_abs`) and
-/// `warnings`. No value is `null`: what does not exist is left out.
+/// `warnings`, `outcome` ([`outcome`]), `limit_contacts` (how many contacts of the joints with
+/// their limits) and `limit_events` (the first [`MAX_LIMIT_CONTACTS`](crate::balance::experiment::MAX_LIMIT_CONTACTS)
+/// of them: `joint`, `t`, `limit`, `value`). No value is `null`: what does not exist is left
+/// out.
 pub fn summary_json(s: &Summary, name: &str) -> serde_json::Value {
     use serde_json::{Value, json};
     let mut v = json!({
@@ -151,7 +154,38 @@ pub fn summary_json(s: &Summary, name: &str) -> serde_json::Value {
     if let Some(m) = s.friction_margin {
         v["friction_margin"] = json!(m);
     }
+    v["outcome"] = json!(outcome(s));
+    v["limit_contacts"] = json!(s.limit_contacts);
+    v["limit_events"] = json!(
+        s.limit_events
+            .iter()
+            .map(|c| json!({"joint": c.joint, "t": c.t, "limit": limit_name(c.kind), "value": c.value}))
+            .collect::<Vec<_>>()
+    );
     v
+}
+
+/// `lower`, `upper` or `velocity`.
+pub fn limit_name(kind: LimitKind) -> &'static str {
+    match kind {
+        LimitKind::Lower => "lower",
+        LimitKind::Upper => "upper",
+        LimitKind::Velocity => "velocity",
+    }
+}
+
+/// The run's outcome in one word: `fell`, `interrupted`, `balanced_at_limits` (no fall, but a
+/// joint touched one of its limits) or `balanced`.
+pub fn outcome(s: &Summary) -> &'static str {
+    if s.fallen {
+        "fell"
+    } else if s.interrupted {
+        "interrupted"
+    } else if s.limit_contacts > 0 {
+        "balanced_at_limits"
+    } else {
+        "balanced"
+    }
 }
 
 /// The summary's JSON text (pretty, with a final newline).

@@ -27,7 +27,7 @@ use crate::balance::experiment::{
     ControlMode, ExperimentSpec, FallCriteria, MappingSwitch, ModelError, SensorNoise,
 };
 use crate::balance::{FeedForward, LowPass, Poles, Settings, Y1Dot};
-use crate::multibody::{Model, Real, models};
+use crate::multibody::{LimitMode, Model, Real, models};
 use nalgebra::{Complex, DMatrix};
 use serde::Deserialize;
 use std::path::{Path, PathBuf};
@@ -300,6 +300,18 @@ struct RawSimulation {
     record_every: usize,
     #[serde(default = "yes")]
     compare_without_feedforward: bool,
+    #[serde(default)]
+    joint_limits: RawLimits,
+}
+
+/// `simulation.joint_limits`: which of the robot's joint limits the plant enforces.
+#[derive(Deserialize, Debug, Default, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+enum RawLimits {
+    #[default]
+    Enforce,
+    Position,
+    Ignore,
 }
 
 fn default_dt() -> Real {
@@ -321,6 +333,7 @@ impl Default for RawSimulation {
             noise: None,
             record_every: 1,
             compare_without_feedforward: true,
+            joint_limits: RawLimits::Enforce,
         }
     }
 }
@@ -821,6 +834,11 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         compare_without_feedforward: s.compare_without_feedforward,
         geometry,
         independent,
+        limits: match s.joint_limits {
+            RawLimits::Enforce => LimitMode::Enforce,
+            RawLimits::Position => LimitMode::PositionOnly,
+            RawLimits::Ignore => LimitMode::Ignore,
+        },
     };
     let o = &raw.output;
     if !(o.max_trace_mb.is_finite() && o.max_trace_mb > 0.0) {

@@ -37,6 +37,24 @@ fn experiment_steps_do_not_allocate() {
 }
 
 #[test]
+fn steps_at_the_joint_limits_do_not_allocate() {
+    // section 5 with q3 limited to +-0.5 rad: the y3 ramp to 1.5 rad (10.5-12.5 s) drives q3
+    // into its stop, where it rests; the stops and the contacts' record allocate nothing
+    let mut spec = ExperimentSpec::paper_section5();
+    spec.compare_without_feedforward = false;
+    spec.duration = 13.0;
+    spec.model.limits[3].lower = -0.5;
+    spec.model.limits[3].upper = 0.5;
+    let mut e = Experiment::new(spec).unwrap();
+    let before = count();
+    while e.step() {}
+    let after = count();
+    assert_eq!(after - before, 0);
+    let r = e.finish();
+    assert!(r.summary.limit_contacts >= 1, "q3 touched its stop");
+}
+
+#[test]
 fn looped_experiment_steps_do_not_allocate() {
     // the leg with a four-bar knee: projected constrained dynamics at every stage, the
     // projection back onto the loop after every step, the reaction with the closure forces

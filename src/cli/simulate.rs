@@ -254,7 +254,24 @@ pub fn execute(p: Prepared) -> RunResult {
             out(&format!("FELL at t = {:.3} s: {} (Gv(y2) = {:.3e} m/rad there)\n", f.t, f.kind, f.gv_y2))
         }
         None if s.interrupted => out("interrupted: no fall up to there\n"),
+        None if s.limit_contacts > 0 => out("no fall, but the joints touched their limits (below)\n"),
         None => out("balanced throughout (no fall)\n"),
+    }
+    if s.limit_contacts > 0 {
+        let list: Vec<String> = s
+            .limit_events
+            .iter()
+            .take(5)
+            .map(|c| format!("{} {} {:.4} at t = {:.3} s", c.joint, report::limit_name(c.kind), c.value, c.t))
+            .collect();
+        let more = s.limit_contacts.saturating_sub(list.len());
+        out(&format!(
+            "{} joint-limit contact{}{}{}\n",
+            s.limit_contacts,
+            if s.limit_contacts == 1 { "" } else { "s" },
+            if list.is_empty() { String::new() } else { format!(": {}", list.join("; ")) },
+            if more > 0 { format!("; {more} more in summary.json") } else { String::new() }
+        ));
     }
     for w in &s.warnings {
         out(&format!("warning at t = {:.3} s: {}\n", w.t, w.message));

@@ -50,7 +50,7 @@ use crate::plant::Plant;
 use crate::system::BalanceSystem;
 use nalgebra::DMatrix;
 use planar_multibody::geometry::{self, Ground, RobotGeometry};
-use planar_multibody::{Data, Force, Model, Real};
+use planar_multibody::{Data, Force, LimitKind, LimitMode, LimitStops, Model, Real};
 
 /// When the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -183,6 +183,10 @@ pub struct ExperimentSpec {
     /// `q0` is then a guess that the runner assembles with these joints held, and `qd0` is
     /// made consistent from their rates.
     pub independent: Vec<String>,
+    /// Which joint limits the plant enforces (the multibody simulators' inelastic stops and
+    /// speed caps, [`LimitStops`]); every contact is reported in [`Summary::limit_events`].
+    /// [`LimitMode::Ignore`] simulates the robot as if it had no limits.
+    pub limits: LimitMode,
 }
 
 impl ExperimentSpec {
@@ -215,6 +219,7 @@ impl ExperimentSpec {
             compare_without_feedforward: true,
             geometry: None,
             independent: Vec::new(),
+            limits: LimitMode::Enforce,
             model,
         }
     }
@@ -298,6 +303,24 @@ pub struct Warning {
     /// The message.
     pub message: String,
 }
+
+/// The start of a contact of a joint with one of its limits (a joint that rests on a stop
+/// for many steps makes one contact).
+#[derive(Clone, Debug, PartialEq)]
+pub struct LimitContact {
+    /// The joint.
+    pub joint: String,
+    /// When the contact began (the end of the step that reached the limit, s).
+    pub t: Real,
+    /// Which limit.
+    pub kind: LimitKind,
+    /// The limit's value there: the position limit (rad or m), or the speed limit with the sign
+    /// of the motion.
+    pub value: Real,
+}
+
+/// The most limit contacts a summary lists one by one (all are counted).
+pub const MAX_LIMIT_CONTACTS: usize = 1000;
 
 /// The recorded columns of a run. Column names: `t`, `y2c`, `y2`, `y2o` (with the comparison),
 /// `y3c`, `y3` (the first y3; further ones `y3c_2`, `y3_2`, ...; zero when there is no y3),
@@ -396,6 +419,10 @@ pub struct Summary {
     /// Largest loop-closure residual `max |phi(q)|` after the plant's projections (0 for a
     /// tree).
     pub loop_residual: Real,
+    /// The first [`MAX_LIMIT_CONTACTS`] contacts of the joints with their limits, in time order.
+    pub limit_events: Vec<LimitContact>,
+    /// How many contacts with the limits there were in all.
+    pub limit_contacts: usize,
     /// Number of recorded rows (samples) of the run, whether or not the trace kept them.
     pub rows: usize,
     /// Whether the run was stopped early by [`Experiment::interrupt`] (the numbers cover the
@@ -660,6 +687,8 @@ impl Stats {
             warnings: Vec::new(),
             duration: self.last_t,
             loop_residual: 0.0,
+            limit_events: Vec::new(),
+            limit_contacts: 0,
             rows: self.rows,
             interrupted: false,
         }
@@ -710,6 +739,12 @@ pub struct Experiment {
     stats: Stats,
     /// The run without feed-forward, stepped in lockstep (column `y2o`).
     comparison: Option<Box<Experiment>>,
+    /// The joints' limit stops, and per joint whether it touched a limit in the last step.
+    stops: LimitStops,
+    in_contact: Vec<bool>,
+    /// Contacts: (joint index, t, kind, value), at most [`MAX_LIMIT_CONTACTS`], and their count.
+    contacts: Vec<(usize, Real, LimitKind, Real)>,
+    contact_count: usize,
     /// y2 of the last recorded row (what the comparison hands to the main run).
     last_y2: Real,
     interrupted: bool,
@@ -911,6 +946,10 @@ impl Experiment {
             what: "initial state",
             reason: format!("the loops do not close from q0 with the independent joints held: {e}"),
         })?;
+        LimitStops::check_inside(model, spec.limits, &q0, &qd0).map_err(|e| Error::ExperimentSetting {
+            what: "initial state",
+            reason: format!("{e} (or simulate without limits: LimitMode::Ignore)"),
+        })?;
         let mut data_rx = Data::new(model);
         planar_multibody::forward_kinematics(model, &mut data_rx, &q0)?;
         let support_y = data_rx.x_world[1].r[1];
@@ -948,6 +987,10 @@ impl Experiment {
             final_at: None,
             stats: Stats::new(na, spec.schedule.len()),
             comparison,
+            stops: LimitStops::with_mode(model, spec.limits),
+            in_contact: vec![false; n],
+            contacts: Vec::with_capacity(MAX_LIMIT_CONTACTS),
+            contact_count: 0,
             last_y2: 0.0,
             interrupted: false,
             cols,
@@ -1216,6 +1259,36 @@ impl Experiment {
             .then(|| FallKind::GroundContact { body: self.contact_shapes.shapes[k].link.clone(), height: d })
     }
 
+    /// The limit stops at the end of a step. A joint that touches a limit after a step in which
+    /// it touched none begins a contact; one with no event this step has left its limits.
+    fn stop_at_limits(&mut self) -> Result<()> {
+        let t = self.t();
+        let model = &self.spec.model;
+        let events = self.plant.stop_at_limits(model, &mut self.stops, t, &mut self.q, &mut self.qd)?;
+        for e in events {
+            if self.in_contact[e.joint] {
+                continue;
+            }
+            self.in_contact[e.joint] = true;
+            self.contact_count += 1;
+            if self.contacts.len() < MAX_LIMIT_CONTACTS {
+                let lim = &model.limits[e.joint + 1];
+                let value = match e.kind {
+                    LimitKind::Lower => lim.lower,
+                    LimitKind::Upper => lim.upper,
+                    LimitKind::Velocity => lim.velocity.copysign(e.value),
+                };
+                self.contacts.push((e.joint, t, e.kind, value));
+            }
+        }
+        for (j, c) in self.in_contact.iter_mut().enumerate() {
+            if *c && !events.iter().any(|e| e.joint == j) {
+                *c = false;
+            }
+        }
+        Ok(())
+    }
+
     /// One integration step. Returns false when the run is over (its end or a fall).
     pub fn step(&mut self) -> bool {
         self.row_ready = false;
@@ -1295,11 +1368,19 @@ impl Experiment {
             });
             return false;
         }
-        // 4. a looped plant back onto its constraints
+        // 4. a looped plant back onto its constraints, then the joints' limit stops
         if let Err(e) = self.plant.correct(&self.spec.model, &mut self.q, &mut self.qd) {
             self.fall = Some(Fall {
                 t: self.t(),
                 kind: FallKind::Controller { message: format!("plant: {e}") },
+                gv_y2: self.controller.system().gains().gv,
+            });
+            return false;
+        }
+        if let Err(e) = self.stop_at_limits() {
+            self.fall = Some(Fall {
+                t: self.t(),
+                kind: FallKind::Controller { message: format!("joint limits: {e}") },
                 gv_y2: self.controller.system().gains().gv,
             });
             return false;
@@ -1375,6 +1456,12 @@ impl Experiment {
         summary.saturated_fraction = self.saturated.iter().map(|&k| k as Real / samples).collect();
         summary.interrupted = self.interrupted;
         let joints = self.spec.model.joint_names_in_order();
+        summary.limit_events = self
+            .contacts
+            .iter()
+            .map(|&(j, t, kind, value)| LimitContact { joint: joints[j].clone(), t, kind, value })
+            .collect();
+        summary.limit_contacts = self.contact_count;
         summary.actuated_joints = self.act.iter().map(|&i| joints[i].clone()).collect();
         Record { trace: self.trace, summary, switch_times: self.switch_times }
     }

@@ -42,7 +42,9 @@
 use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, assemble, assemble_velocities, forward_dynamics,
 };
-use planar_multibody::{Data, Error, ExternalForces, Force, Model, Real, Result, aba, rnea};
+use planar_multibody::{
+    Data, Error, ExternalForces, Force, LimitEvent, LimitStops, Model, Real, Result, aba, rnea,
+};
 
 /// Newton settings of the per-step projection (tight: the residual stays at round-off).
 const STEP_ASSEMBLY: AssemblyOptions = AssemblyOptions { tol: 1e-13, max_iterations: 20 };
@@ -130,6 +132,28 @@ impl Plant {
         assemble_velocities(model, ld, q, qd)?;
         *max_residual = max_residual.max(ld.residual.amax());
         Ok(())
+    }
+
+    /// The joints' limit stops at the end of a step (after [`Plant::correct`]): the same
+    /// inelastic stops and speed caps as the multibody simulators, on this plant's own buffers
+    /// ([`LimitStops::apply`] for a tree, [`LimitStops::apply_looped`] for loops). Returns the
+    /// limits that acted.
+    pub fn stop_at_limits<'s>(
+        &mut self,
+        model: &Model,
+        stops: &'s mut LimitStops,
+        t: Real,
+        q: &mut [Real],
+        qd: &mut [Real],
+    ) -> Result<&'s [LimitEvent]> {
+        match self {
+            Plant::Tree { data } => stops.apply(model, data, t, q, qd),
+            Plant::Loops { ld, max_residual, .. } => {
+                let events = stops.apply_looped(model, ld, t, q, qd)?;
+                *max_residual = max_residual.max(ld.residual.amax());
+                Ok(events)
+            }
+        }
     }
 
     /// The force across the support joint (from the base to the robot), in world axes about the
