@@ -3,18 +3,19 @@
 # robot (docs/urdf.md), and prints a table: file, result, degrees of freedom, warnings.
 #
 # Usage: scripts/example_robot_data.sh [ROBOTS_DIR] [PLANAR]
-#   ROBOTS_DIR  the package's robots folder (default: found through the Python package
-#               `example-robot-data` of $PYTHON, or of /work/venv/bin/python)
+#   ROBOTS_DIR  the package's robots folder (default: the one that `pip install
+#               example-robot-data` made in the site-packages of $PYTHON, else python3)
 #   PLANAR      the binary (default: target/release/planar, else target/debug/planar)
 # A development aid: the robots are not part of the repository, and the test suite does not
 # depend on them.
 set -u
 here="$(cd "$(dirname "$0")/.." && pwd)"
-python="${PYTHON:-/work/venv/bin/python}"
+python="${PYTHON:-python3}"
 dir="${1:-}"
 if [ -z "$dir" ]; then
-    dir="$("$python" -c 'import example_robot_data, os; print(example_robot_data.getModelPath("ur_description/urdf/ur5_robot.urdf"))' 2>/dev/null)/robots" || true
-    [ -d "$dir" ] || dir="$(dirname "$("$python" -c 'import sys; print(sys.executable)')")/../lib/python3.11/site-packages/cmeel.prefix/share/example-robot-data/robots"
+    # the package installs its data under cmeel's prefix in site-packages
+    site="$("$python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])' 2>/dev/null)"
+    dir="$site/cmeel.prefix/share/example-robot-data/robots"
 fi
 planar="${2:-}"
 if [ -z "$planar" ]; then
