@@ -441,10 +441,9 @@ impl Scenario {
         }
     }
 
-    /// Reads a scenario file.
+    /// Reads a scenario file of at most [`MAX_SCENARIO_BYTES`].
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::Io { path: path.display().to_string(), message: e.to_string() })?;
+        let text = read_capped(path, MAX_SCENARIO_BYTES)?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Self::parse(&text, &path.display().to_string(), &base)
     }
@@ -480,6 +479,36 @@ impl Scenario {
         let cx = Ctx { text, file, base };
         build(raw, &cx)
     }
+}
+
+/// The largest scenario file read (a scenario is a few kilobytes; an endless source such as
+/// `/dev/zero` is refused once it has given this many bytes).
+pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// Reads a UTF-8 file through `take(cap + 1)`, so that an endless source stops at the cap.
+fn read_capped(path: &Path, cap: u64) -> Result<String, ScenarioError> {
+    use std::io::Read;
+    let io =
+        |e: std::io::Error| ScenarioError::Io { path: path.display().to_string(), message: e.to_string() };
+    let f = std::fs::File::open(path).map_err(io)?;
+    let mut bytes = Vec::new();
+    f.take(cap + 1).read_to_end(&mut bytes).map_err(io)?;
+    let line =
+        |bytes: &[u8], at: usize| bytes[..at.min(bytes.len())].iter().filter(|b| **b == b'\n').count() + 1;
+    if bytes.len() as u64 > cap {
+        return Err(ScenarioError::Parse {
+            file: path.display().to_string(),
+            line: line(&bytes, cap as usize),
+            message: format!(
+                "the file is larger than {cap} bytes (read stopped there); a scenario is a few kilobytes"
+            ),
+        });
+    }
+    String::from_utf8(bytes).map_err(|e| ScenarioError::Parse {
+        file: path.display().to_string(),
+        line: line(e.as_bytes(), e.utf8_error().valid_up_to()),
+        message: "the file is not UTF-8 text".into(),
+    })
 }
 
 struct Ctx<'a> {

@@ -114,6 +114,22 @@ fn overlapping_segments_name_the_segment() {
     assert!(matches!(&e, ScenarioError::Invalid { key, .. } if key == "commands.y2.segment[0]"), "{e}");
 }
 
+#[cfg(unix)]
+#[test]
+fn endless_and_binary_files_are_refused_with_their_line() {
+    // /dev/zero never ends: the reader stops at the cap instead of filling the memory
+    let e = Scenario::from_file(std::path::Path::new("/dev/zero")).unwrap_err();
+    assert!(
+        matches!(&e, ScenarioError::Parse { line: 1, message, .. } if message.contains("larger than")),
+        "{e}"
+    );
+    let p = std::env::temp_dir().join(format!("planar-binary-{}.toml", std::process::id()));
+    std::fs::write(&p, b"name = \"a\"\n[robot]\nmodel = \"\xff\"\n").unwrap();
+    let e = Scenario::from_file(&p).unwrap_err();
+    assert!(matches!(&e, ScenarioError::Parse { line: 3, message, .. } if message.contains("UTF-8")), "{e}");
+    let _ = std::fs::remove_file(&p);
+}
+
 #[test]
 fn missing_file_is_an_io_error() {
     let e = Scenario::from_file(std::path::Path::new("/nonexistent/scenario.toml")).unwrap_err();
