@@ -173,3 +173,14 @@ fn loader_options_from_the_command_line() {
     ]);
     assert_eq!(v["dof"], 3);
 }
+
+/// A single negative number is an option's value, which the loader then refuses by name.
+#[test]
+fn negative_numbers_are_values() {
+    let file = data("triple_pendulum_neg_y.urdf");
+    for (flag, value, says) in [("--density", "-1", "density"), ("--max-depth", "-3", "--max-depth")] {
+        let (code, _, err) = run(&["inspect", &file, flag, value]);
+        assert_eq!(code, 2, "{flag} {value}");
+        assert!(err.contains(says) && !err.contains("unexpected argument"), "{flag} {value}: {err}");
+    }
+}

@@ -100,7 +100,7 @@ pub struct Args {
     #[arg(long, value_enum, default_value_t = Y1DotArg::Exact)]
     pub y1dot: Y1DotArg,
     /// The poles -A, -B of the y3 PD law.
-    #[arg(long = "y3-poles", default_value = "14,14")]
+    #[arg(long = "y3-poles", default_value = "14,14", allow_hyphen_values = true)]
     pub y3_poles: String,
     /// Print JSON instead of text.
     #[arg(long)]

@@ -13,7 +13,7 @@ pub struct ModelArgs {
     #[arg(long, default_value = "auto", value_name = "P", allow_hyphen_values = true)]
     pub plane: String,
     /// Lock a joint at a value (rad or m); repeatable.
-    #[arg(long = "lock", value_name = "NAME=VALUE")]
+    #[arg(long = "lock", value_name = "NAME=VALUE", allow_hyphen_values = true)]
     pub locks: Vec<String>,
     /// Lock every joint that does not move in the plane (at 0, or at its --lock value).
     #[arg(long)]
@@ -22,7 +22,7 @@ pub struct ModelArgs {
     #[arg(long)]
     pub floating: bool,
     /// Areal density (kg/m^2) for links without an inertial (mass from their shapes).
-    #[arg(long, value_name = "RHO")]
+    #[arg(long, value_name = "RHO", allow_negative_numbers = true)]
     pub density: Option<f64>,
     /// Repair an inertia tensor that is slightly not positive semi-definite (nearest positive
     /// semi-definite tensor, with a warning).
@@ -32,14 +32,14 @@ pub struct ModelArgs {
     #[arg(long)]
     pub lock_massless: bool,
     /// The deepest nesting of XML elements accepted [default: 100].
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", allow_negative_numbers = true)]
     pub max_depth: Option<usize>,
     /// The largest URDF file accepted, in bytes (suffixes K, M, G: powers of 1024) [default: 64M].
-    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes, allow_negative_numbers = true)]
     pub max_file_size: Option<u64>,
     /// The largest mesh file read, in bytes (suffixes K, M, G) [default: 128M]; larger meshes
     /// are skipped with a warning.
-    #[arg(long, value_name = "BYTES", value_parser = parse_bytes)]
+    #[arg(long, value_name = "BYTES", value_parser = parse_bytes, allow_negative_numbers = true)]
     pub max_mesh_size: Option<u64>,
 }
 
