@@ -644,9 +644,14 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         match v {
             None => Ok(vec![0.0; n]),
             Some(RawState::List(v)) if v.len() == n && v.iter().all(|x| x.is_finite()) => Ok(v.clone()),
-            Some(RawState::List(v)) => Err(
-                cx.invalid(key, format!("expected {n} finite values (support joint first), got {}", v.len()))
-            ),
+            Some(RawState::List(v)) => Err(cx.invalid(
+                key,
+                format!(
+                    "expected {n} finite values, one per joint ({}), got {}",
+                    model.joint_names_in_order().join(", "),
+                    v.len()
+                ),
+            )),
             Some(RawState::Named(map)) => {
                 let mut out = vec![0.0; n];
                 for (name, x) in map {

@@ -89,6 +89,7 @@ fn invalid_values_name_key_and_line() {
     assert!(matches!(&e, ScenarioError::Invalid { key, line: 2, .. } if key == "robot.model"), "{e}");
     let e = parse("[robot]\nmodel = \"triple-pendulum\"\nq0 = [0.0, 0.1]\n").unwrap_err();
     assert!(matches!(&e, ScenarioError::Invalid { key, line: 3, .. } if key == "robot.q0"), "{e}");
+    assert!(e.to_string().contains("(q1, q2, q3)"), "the joints expected: {e}");
     let e = parse("[robot]\nmodel = \"double-pendulum\"\n[[commands.y3]]\ninitial = 1.0\n").unwrap_err();
     assert!(matches!(&e, ScenarioError::Invalid { key, .. } if key == "commands.y3"), "{e}");
 }
