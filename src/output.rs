@@ -6,7 +6,8 @@
 //!    existing ancestor is a directory); nothing is created.
 //! 2. [`OutputDir::open`]: creates the directory, takes the lock (`.planar.lock`, an advisory
 //!    file lock that the operating system releases when the process ends, however it ends), and
-//!    removes the files of [`OUTPUT_NAMES`] and leftover temporary files, and nothing else.
+//!    removes the files the run owns (the names it is given) and leftover temporary files, and
+//!    nothing else.
 //! 3. [`OutputDir::file`] / [`OutputDir::write_with`]: each file is written under a temporary
 //!    name in the same directory (created exclusively, so an existing file or symlink there is
 //!    never followed) and renamed into place when complete, which replaces a symlink at the
@@ -15,20 +16,6 @@
 use std::fs::{File, OpenOptions};
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-
-/// Every file a balance run writes into its output directory: these, and only these, are
-/// removed from it before a new run writes.
-pub const OUTPUT_NAMES: [&str; 9] = [
-    "trace.csv",
-    "summary.json",
-    "fig5a.png",
-    "fig5b.png",
-    "fig5c.png",
-    "fig5d.png",
-    "fig5e.png",
-    "figure5.png",
-    "robot.gif",
-];
 
 /// The lock file's name.
 pub const LOCK_NAME: &str = ".planar.lock";
@@ -103,12 +90,14 @@ pub fn check_dir(path: &Path) -> Result<(), OutputError> {
 #[derive(Debug)]
 pub struct OutputDir {
     path: PathBuf,
+    owned: &'static [&'static str],
     _lock: File,
 }
 
 impl OutputDir {
-    /// Creates `path` if needed, takes its lock and removes planar's outputs of an earlier run.
-    pub fn open(path: &Path) -> Result<Self, OutputError> {
+    /// Creates `path` if needed, takes its lock and removes the files of `owned` (the outputs
+    /// of an earlier run of the same kind) and unfinished temporary files.
+    pub fn open(path: &Path, owned: &'static [&'static str]) -> Result<Self, OutputError> {
         check_dir(path)?;
         std::fs::create_dir_all(path).map_err(io_at(path))?;
         let lock_path = path.join(LOCK_NAME);
@@ -135,7 +124,7 @@ impl OutputDir {
         }
         lock.set_len(0).map_err(io_at(&lock_path))?;
         writeln!(lock, "{}", std::process::id()).map_err(io_at(&lock_path))?;
-        let dir = OutputDir { path: path.to_path_buf(), _lock: lock };
+        let dir = OutputDir { path: path.to_path_buf(), owned, _lock: lock };
         dir.remove_stale()?;
         Ok(dir)
     }
@@ -150,15 +139,15 @@ impl OutputDir {
         self.path.join(name)
     }
 
-    /// Removes the files of [`OUTPUT_NAMES`] (files or symlinks, never what a symlink points to)
-    /// and temporary files left by an interrupted writer.
+    /// Removes the owned files (files or symlinks, never what a symlink points to) and
+    /// temporary files left by an interrupted writer.
     fn remove_stale(&self) -> Result<(), OutputError> {
         let entries = std::fs::read_dir(&self.path).map_err(io_at(&self.path))?;
         for entry in entries {
             let entry = entry.map_err(io_at(&self.path))?;
             let name = entry.file_name();
             let name = name.to_string_lossy();
-            if !(OUTPUT_NAMES.contains(&name.as_ref()) || name.starts_with(TMP_PREFIX)) {
+            if !(self.owned.contains(&name.as_ref()) || name.starts_with(TMP_PREFIX)) {
                 continue;
             }
             let p = entry.path();

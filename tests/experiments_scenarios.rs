@@ -155,16 +155,7 @@ fn cli_writes_all_outputs() {
         .output()
         .unwrap();
     assert!(status.status.success(), "{}", String::from_utf8_lossy(&status.stderr));
-    for f in [
-        "trace.csv",
-        "summary.json",
-        "fig5a.png",
-        "fig5b.png",
-        "fig5c.png",
-        "fig5d.png",
-        "fig5e.png",
-        "robot.gif",
-    ] {
+    for f in planar::cli::simulate::OUTPUT_NAMES {
         let m = std::fs::metadata(out.join(f)).unwrap_or_else(|_| panic!("{f} written"));
         assert!(m.len() > 100, "{f} is not empty");
     }

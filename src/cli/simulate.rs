@@ -26,6 +26,20 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+/// Every file a run writes into its output directory: these, and only these, are removed from
+/// it before a new run writes.
+pub const OUTPUT_NAMES: [&str; 9] = [
+    "trace.csv",
+    "summary.json",
+    report::PLOT_NAMES[0],
+    report::PLOT_NAMES[1],
+    report::PLOT_NAMES[2],
+    report::PLOT_NAMES[3],
+    report::PLOT_NAMES[4],
+    report::PLOT_NAMES[5],
+    "robot.gif",
+];
+
 /// The most rows the plots and the GIF are drawn from (runs with more are thinned evenly).
 pub const PLOT_ROWS: usize = 20_000;
 
@@ -201,7 +215,7 @@ pub fn execute(p: Prepared) -> RunResult {
     let spec = &scenario.spec;
 
     // 2. the directory, owned by this run until it ends
-    let outdir = OutputDir::open(&dir).map_err(|e| e.to_string())?;
+    let outdir = OutputDir::open(&dir, &OUTPUT_NAMES).map_err(|e| e.to_string())?;
     install_interrupt_handler();
 
     // 3. the run, its rows streamed to disk

@@ -201,15 +201,21 @@ fn floating_chain_driven_into_its_stops_keeps_its_centre_of_mass_line() {
     assert!(off_c < 1e-5, "{off_c:e}");
 }
 
-/// Two joints of the triple pendulum at their stops moving outward at once: both stop, and the
-/// result is the two-constraint KKT solution with both impulses pushing.
-#[test]
-fn two_simultaneous_contacts() {
+/// The triple pendulum with every joint's position limited to +-0.5 rad.
+fn triple_within_half_a_radian() -> Model {
     let mut model = models::triple_pendulum();
     for b in 1..=3 {
         model.limits[b].lower = -0.5;
         model.limits[b].upper = 0.5;
     }
+    model
+}
+
+/// Two joints of the triple pendulum at their stops moving outward at once: both stop, and the
+/// result is the two-constraint KKT solution with both impulses pushing.
+#[test]
+fn two_simultaneous_contacts() {
+    let model = triple_within_half_a_radian();
     let mut data = Data::new(&model);
     let mut stops = LimitStops::new(&model);
     let mut q = vec![0.5, 0.5, 0.2];
@@ -233,11 +239,7 @@ fn two_simultaneous_contacts() {
 /// first) and the result is the one-constraint KKT solution.
 #[test]
 fn an_impulse_that_would_pull_is_dropped() {
-    let mut model = models::triple_pendulum();
-    for b in 1..=3 {
-        model.limits[b].lower = -0.5;
-        model.limits[b].upper = 0.5;
-    }
+    let model = triple_within_half_a_radian();
     let mut data = Data::new(&model);
     let mut stops = LimitStops::new(&model);
     // joint 0 fast against its upper stop, joint 1 barely moving against its lower stop
@@ -342,11 +344,7 @@ fn velocity_limit_on_a_chain_matches_the_kkt_solution() {
 /// stays within them at every sample and rests on its upper stop at the end.
 #[test]
 fn driven_triple_pendulum_stays_within_its_stops() {
-    let mut model = models::triple_pendulum();
-    for b in 1..=3 {
-        model.limits[b].lower = -0.5;
-        model.limits[b].upper = 0.5;
-    }
+    let model = triple_within_half_a_radian();
     let ctrl = |t: f64, q: &[f64], qd: &[f64], u: &mut [f64]| {
         let r = 1.5 * (t / 1.0).min(1.0);
         for k in 0..3 {
