@@ -82,6 +82,7 @@ use crate::error::{Error, Result, check_vec};
 use crate::loops::LoopData;
 use crate::loops::assembly::{AssemblyOptions, assemble};
 use crate::loops::constraints::positions_unchecked;
+use crate::loops::dense::{chol_factor_in, chol_solve_in};
 use crate::loops::projection::{build_g, factor_kz};
 use crate::model::Model;
 use crate::spatial::Real;
@@ -168,7 +169,7 @@ impl Inverse<'_> {
                 for c in 0..d {
                     tmp[c] = g[(j, c)];
                 }
-                chol_solve(chol, d, &mut tmp[..d]);
+                chol_solve_in(chol, d, d, &mut tmp[..d]);
                 g_times(g, d, &tmp[..d], out);
             }
         }
@@ -183,51 +184,6 @@ fn g_times(g: &DMatrix<Real>, d: usize, u: &[Real], out: &mut [Real]) {
         for (o, &gi) in out.iter_mut().zip(g.column(c).iter()) {
             *o += gi * uc;
         }
-    }
-}
-
-/// Cholesky factor `A = L L^T` of the leading k x k block of the column-major `a` (leading
-/// dimension k), lower triangle in place; errors with the index and the relative value of the
-/// first pivot below `rel_tol` times the largest diagonal entry.
-fn chol_factor(a: &mut [Real], k: usize, rel_tol: Real) -> std::result::Result<(), (usize, Real)> {
-    let dmax = (0..k).map(|i| a[i + i * k]).fold(0.0, Real::max);
-    for j in 0..k {
-        let mut dj = a[j + j * k];
-        for c in 0..j {
-            dj -= a[j + c * k] * a[j + c * k];
-        }
-        // `!(d > x)` also catches NaN
-        if !(dj > rel_tol * dmax) {
-            return Err((j, dj / dmax.max(Real::MIN_POSITIVE)));
-        }
-        let l = dj.sqrt();
-        a[j + j * k] = l;
-        for i in j + 1..k {
-            let mut s = a[i + j * k];
-            for c in 0..j {
-                s -= a[i + c * k] * a[j + c * k];
-            }
-            a[i + j * k] = s / l;
-        }
-    }
-    Ok(())
-}
-
-/// Solves `A x = b` in place with the factor of [`chol_factor`].
-fn chol_solve(a: &[Real], k: usize, b: &mut [Real]) {
-    for i in 0..k {
-        let mut s = b[i];
-        for c in 0..i {
-            s -= a[i + c * k] * b[c];
-        }
-        b[i] = s / a[i + i * k];
-    }
-    for i in (0..k).rev() {
-        let mut s = b[i];
-        for c in i + 1..k {
-            s -= a[c + i * k] * b[c];
-        }
-        b[i] = s / a[i + i * k];
     }
 }
 
@@ -351,7 +307,7 @@ impl BoxProblem {
                     }
                     self.w[a + a * k] += shift;
                 }
-                if chol_factor(&mut self.w, k, 1e-13).is_ok() {
+                if chol_factor_in(&mut self.w, k, k, 1e-13).is_ok() {
                     break;
                 }
                 // two active joints of a loop that move together: a diagonal shift far below
@@ -370,7 +326,7 @@ impl BoxProblem {
                 let bound = if self.side[ja] == Side::Lo { self.lo[ja] } else { self.hi[ja] };
                 self.rhs[a] = bound - x0[ja];
             }
-            chol_solve(&self.w, k, &mut self.rhs[..k]);
+            chol_solve_in(&self.w, k, k, &mut self.rhs[..k]);
             for (a, &ja) in self.active.iter().enumerate() {
                 self.p[ja] = self.rhs[a];
             }
@@ -422,7 +378,7 @@ impl LoopMetric {
                 self.chol[b + a * d] = s;
             }
         }
-        chol_factor(&mut self.chol, d, 1e-14)
+        chol_factor_in(&mut self.chol, d, d, 1e-14)
             .map_err(|(a, pivot)| Error::SingularInertia { index: ld.y_idx[a], pivot })
     }
 
@@ -433,7 +389,7 @@ impl LoopMetric {
         for c in 0..d {
             self.tmp[c] = (0..n).map(|i| g[(i, c)] * mom[i]).sum();
         }
-        chol_solve(&self.chol, d, &mut self.tmp[..d]);
+        chol_solve_in(&self.chol, d, d, &mut self.tmp[..d]);
         g_times(g, d, &self.tmp[..d], qd);
     }
 }

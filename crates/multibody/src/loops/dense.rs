@@ -137,48 +137,65 @@ pub(crate) fn lu_solve_transpose(
 /// overwritten). Errors with the index and value of the first non-positive pivot, measured
 /// relative to the largest diagonal entry (`rel_tol`).
 pub(crate) fn chol_factor(a: &mut DMatrix<Real>, n: usize, rel_tol: Real) -> Result<(), (usize, Real)> {
+    let ld = a.nrows();
+    chol_factor_in(a.as_mut_slice(), ld, n, rel_tol)
+}
+
+/// Solves `A x = b` in place with the factor of [`chol_factor`].
+pub(crate) fn chol_solve(a: &DMatrix<Real>, n: usize, b: &mut [Real]) {
+    chol_solve_in(a.as_slice(), a.nrows(), n, b)
+}
+
+/// [`chol_factor`] on the leading `n x n` block of a column-major array with leading
+/// dimension `ld` (entry `(i, j)` at `i + j ld`).
+pub(crate) fn chol_factor_in(
+    a: &mut [Real],
+    ld: usize,
+    n: usize,
+    rel_tol: Real,
+) -> Result<(), (usize, Real)> {
     let mut dmax: Real = 0.0;
     for i in 0..n {
-        dmax = dmax.max(a[(i, i)].abs());
+        dmax = dmax.max(a[i + i * ld].abs());
     }
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let mut d = a[j + j * ld];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            d -= a[j + k * ld] * a[j + k * ld];
         }
         // `!(d > x)` also catches NaN
-        if d.is_nan() || d <= rel_tol * dmax {
+        if !(d > rel_tol * dmax) {
             return Err((j, d / dmax.max(Real::MIN_POSITIVE)));
         }
         let l = d.sqrt();
-        a[(j, j)] = l;
+        a[j + j * ld] = l;
         let inv = 1.0 / l;
         for i in j + 1..n {
-            let mut s = a[(i, j)];
+            let mut s = a[i + j * ld];
             for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
+                s -= a[i + k * ld] * a[j + k * ld];
             }
-            a[(i, j)] = s * inv;
+            a[i + j * ld] = s * inv;
         }
     }
     Ok(())
 }
 
-/// Solves `A x = b` in place with the factor of [`chol_factor`].
-pub(crate) fn chol_solve(a: &DMatrix<Real>, n: usize, b: &mut [Real]) {
+/// [`chol_solve`] with the factor of [`chol_factor_in`].
+pub(crate) fn chol_solve_in(a: &[Real], ld: usize, n: usize, b: &mut [Real]) {
     for i in 0..n {
         let mut s = b[i];
         for k in 0..i {
-            s -= a[(i, k)] * b[k];
+            s -= a[i + k * ld] * b[k];
         }
-        b[i] = s / a[(i, i)];
+        b[i] = s / a[i + i * ld];
     }
     for i in (0..n).rev() {
         let mut s = b[i];
         for k in i + 1..n {
-            s -= a[(k, i)] * b[k];
+            s -= a[k + i * ld] * b[k];
         }
-        b[i] = s / a[(i, i)];
+        b[i] = s / a[i + i * ld];
     }
 }
 

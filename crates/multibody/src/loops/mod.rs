@@ -34,7 +34,7 @@
 //! Every buffer lives in [`LoopData`], allocated once per model; evaluating the constraints,
 //! projecting and the forward dynamics allocate nothing after that.
 
-mod dense;
+pub(crate) mod dense;
 
 pub mod assembly;
 pub mod constraints;
