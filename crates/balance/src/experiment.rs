@@ -1405,7 +1405,8 @@ impl Experiment {
     }
 
     /// The row recorded by the last [`Experiment::step`] or [`Experiment::record_final`], if it
-    /// recorded one (every `record_every` steps, and the final sample).
+    /// recorded one (every `record_every` steps, and the final sample). The step that returns
+    /// false (the run's last) may have recorded one too: read it before leaving the loop.
     pub fn last_row(&self) -> Option<&[Real]> {
         self.row_ready.then_some(self.row.as_slice())
     }
