@@ -16,7 +16,9 @@
 //!    fixed control rate (zero-order hold) the controller maps the measured state and the
 //!    commands `y2c(t)`, `y3c(t)` to joint torques, which are clamped to the effort limits;
 //!    `qdd = ABA(q, qd, tau)` (loops: [`Plant::accelerations`]); after the step a looped
-//!    plant's state is projected back onto the constraints ([`Plant::correct`]);
+//!    plant's state is projected back onto the constraints ([`Plant::correct`]), and the
+//!    joints' limits act as stops ([`Plant::stop_at_limits`]: the inelastic stops and speed
+//!    caps of the multibody simulators; a contact's start is recorded);
 //! 4. at the step's first stage record the trace row: commands, `y = G^-1 q_a`, joint angles,
 //!    Tc, Y1, the velocity gains, the torques applied, and the plant's true support reaction
 //!    (the force across the support joint, one RNEA pass at the stage-0 accelerations);
