@@ -14,9 +14,11 @@
 #![warn(missing_docs)]
 
 pub mod algorithms;
+pub mod builder;
 pub mod data;
 pub mod error;
 pub mod geometry;
+pub mod joint;
 pub mod limits;
 pub mod loops;
 pub mod model;
@@ -38,11 +40,11 @@ pub use algorithms::momentum::{
     angular_momentum_about, center_of_mass, center_of_mass_velocity, momentum, system_inertia_world,
 };
 pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, rnea_at_poses};
+pub use builder::{BASE, JointSpec, ModelBuilder};
 pub use data::Data;
 pub use error::{Error, ModelError, Result};
+pub use joint::{JointLimits, JointType};
 pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};
-pub use model::{
-    BASE, Coupling, Frame, JointLimits, JointSpec, JointType, LoopJoint, LoopJointType, Model, ModelBuilder,
-};
+pub use model::{Coupling, Frame, LoopJoint, LoopJointType, Model};
 pub use simulate::{Integrator, SimOptions, Simulator, Solver, Trace, simulate};
 pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Real, Transform};

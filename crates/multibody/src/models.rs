@@ -1,8 +1,9 @@
 //! Ready-made mechanisms: the paper's triple pendulum, pendulums and serial chains for tests,
 //! and the sagittal biped of the benches.
 
+use crate::builder::{JointSpec, ModelBuilder};
 use crate::error::Result;
-use crate::model::{JointSpec, Model, ModelBuilder};
+use crate::model::Model;
 use crate::spatial::{Inertia, Real};
 
 /// The triple pendulum of the paper's section 5: a 3R chain in the vertical plane, upright at

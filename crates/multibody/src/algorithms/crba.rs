@@ -599,7 +599,7 @@ pub(crate) fn row_unchecked(model: &Model, data: &mut Data, b: usize, out: &mut 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::{JointSpec, ModelBuilder};
+    use crate::builder::{JointSpec, ModelBuilder};
 
     /// A chain of `n` bodies on the joints `joint(k)`, with armature.
     fn chain(n: usize, joint: impl Fn(usize) -> JointSpec) -> Model {

@@ -6,8 +6,9 @@
 //! (mass `m`, length `l`, centre of mass mid-bar, `m l^2 / 12` about it) lying along their
 //! body x axis.
 
+use crate::builder::{JointSpec, ModelBuilder};
 use crate::error::Result;
-use crate::model::{JointSpec, LoopJointType, Model, ModelBuilder};
+use crate::model::{LoopJointType, Model};
 use crate::spatial::{Inertia, Real, Transform};
 
 /// A uniform bar of mass `m` and length `l` along body x from the origin.

@@ -39,9 +39,11 @@ mod limits;
 pub(crate) mod repair;
 pub mod xml;
 
+use crate::builder::{BASE, JointSpec, ModelBuilder};
 use crate::error::{Error, Result};
 use crate::geometry::{self, LinkShape, PlanarShape, Projector, RobotGeometry};
-use crate::model::{BASE, JointLimits, JointSpec, LoopJointType, Model, ModelBuilder};
+use crate::joint::JointLimits;
+use crate::model::{LoopJointType, Model};
 use crate::spatial::{Inertia, Real, Transform};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
 use std::collections::HashMap;
