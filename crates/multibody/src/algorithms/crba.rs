@@ -51,7 +51,7 @@ pub(crate) fn composites(model: &Model, data: &mut Data) {
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
     // a short chain with a finite q of the right length: the fused pass, which checks those
-    // itself on its fixed-size arrays (the general checks cost it 10 %); anything else, bad
+    // itself on its fixed-size arrays (cheaper than the general checks); anything else, bad
     // input included, goes on to them
     if (1..SMALL_FUSED).contains(&n) && FUSED[n - 1](model, data, q) {
         return Ok(&data.h);
@@ -62,15 +62,13 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
     Ok(&data.h)
 }
 
-/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`]: measured on revolute
-/// chains against the separate passes (interleaved, minimum of 12 medians, native build),
-/// 0.76 / 0.92 of their time for N = 6 / 8, then 1.27 / 1.03 / 1.23 for N = 10 / 12 / 14.
+/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`], which on revolute chains
+/// measured faster than the separate passes up to 8 joints and slower from 10 (docs/benchmarks.md).
 const SMALL_FUSED: usize = 9;
 
 /// Below this many joints a chain that is not all revolute on unrotated placements runs the
-/// passes' arithmetic in [`crba_chain_fixed`]: measured against the separate passes
-/// (interleaved, minimum of 5 medians, native build), 0.50 / 0.61 / 0.74 / 0.85 of their time
-/// for N = 1 / 2 / 3 / 4, the same at N = 5 and 8 % more at N = 6.
+/// passes' arithmetic in [`crba_chain_fixed`], which measured faster than the separate passes up
+/// to 4 joints, even at 5 and slower at 6 (docs/benchmarks.md).
 const SMALL_COMPOSED: usize = 5;
 
 /// One [`crba_chain_fixed`] instance per size below [`SMALL_FUSED`] (index N - 1).
@@ -101,10 +99,9 @@ const FUSED: [FusedFn; SMALL_FUSED - 1] = [
 ///
 /// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
 /// loop control) as on the arithmetic, and the general checks (the length and finiteness of
-/// `q`, whether the model is a chain) cost 10 % of a 3-joint CRBA. Measured at N = 3 (native
-/// build, interleaved): the separate passes 47 ns, this with the general checks in front
-/// 34.5 ns, with the summed angles and its own checks 29.6 ns. Its twins are the tests
-/// `fused_chain_matches_the_passes` and `fused_chain_refuses_what_the_passes_refuse` below.
+/// `q`, whether the model is a chain) weigh on a short CRBA (measured in docs/benchmarks.md). Its
+/// twins are the tests `fused_chain_matches_the_passes` and
+/// `fused_chain_refuses_what_the_passes_refuse` below.
 #[inline(never)]
 fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
@@ -326,7 +323,7 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     if chain {
         // a chain: the composite of the body below in registers, every slice cut to the
         // loop's length. The tree loop below does the same for chains, but with the parent
-        // array, its bounds checks and the composites' reset: 5-12 % slower on the chains.
+        // array, its bounds checks and the composites' reset, which measured slower on chains.
         icw[0] = Inertia::ZERO;
         let (icw, x_world, inertia, joint) = (&mut icw[1..], &x_world[1..], &inertia[1..], &joint[1..]);
         let mut acc = Inertia::ZERO;
@@ -369,7 +366,7 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
     } else {
         // entries between bodies on different branches are structurally zero: they are zero
         // from `Data::new` and no algorithm writes them, so they are not written here (as
-        // Pinocchio's CRBA leaves `Data::M`'s). Zeroing them every call cost 10 % on the biped.
+        // Pinocchio's CRBA leaves `Data::M`'s): zeroing them every call measured slower on the biped.
         debug_assert!(
             structural_zeros_kept(model, h),
             "data.h has a nonzero entry between bodies on different branches: H's structural zeros \
@@ -408,8 +405,8 @@ fn structural_zeros_kept(model: &Model, h: &[Real]) -> bool {
 
 /// Below this many joints [`chain_entries`] takes the straight-line code of [`entries_fixed`]:
 /// up to here the columns are too short for the vector loops (4 lanes, unrolled twice) to
-/// leave their scalar remainders, and their set-up per column cost more than the entries
-/// (at N = 12 the loops ran 1580 instructions per call, the fixed-size kernel 980).
+/// leave their scalar remainders, and their set-up per column costs more than the entries
+/// (instruction counts in docs/benchmarks.md).
 const SMALL: usize = 16;
 
 /// One [`entries_fixed`] instance per size below [`SMALL`] (index N - 1).
@@ -438,8 +435,8 @@ const FIXED: [EntriesFn; SMALL - 1] = [
 ///
 /// Not inlined on purpose: as arguments the slices are known not to overlap, so these loops
 /// vectorise; inlined into `crba_unchecked`, where all of them are borrowed from `Data`, the
-/// compiler could not prove that and emitted alias checks and a scalar fallback around
-/// bounds-checked blocks (twice the instructions at N = 48). The twin of this kernel is the
+/// compiler cannot prove that and emits alias checks and a scalar fallback around
+/// bounds-checked blocks (docs/benchmarks.md). The twin of this kernel is the
 /// plain definition in the test below.
 #[inline(never)]
 fn chain_entries(
@@ -481,8 +478,8 @@ fn chain_entries(
 }
 
 /// [`chain_entries`] for a chain of N < [`SMALL`] joints on fixed-size arrays: every bound is known at
-/// compile time, so the loops unroll into straight-line code without bounds checks (at N = 3
-/// half the instructions of the same loops over slices). Each entry above the diagonal is
+/// compile time, so the loops unroll into straight-line code without bounds checks (fewer
+/// instructions than the same loops over slices). Each entry above the diagonal is
 /// computed once and stored on both sides.
 #[inline(always)]
 fn entries_fixed<const N: usize>(h: &mut [Real], s: [&[Real]; 3], f: [&[Real]; 3], armature: &[Real]) {

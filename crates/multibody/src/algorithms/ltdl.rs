@@ -89,8 +89,8 @@ fn columns_mut<const N: usize>(h: &mut [Real]) -> Option<&mut [[Real; N]; N]> {
 
 /// The one-pivot loop of [`ltdl_factor`] for a chain of N < 8 joints, on a fixed-size array:
 /// with every bound known at compile time the loops unroll into straight-line code with no
-/// bounds checks and no vector prologues, which at N = 3 takes the factor from about 220
-/// instructions to a fifth of that. Same arithmetic as the tree path, so the test below
+/// bounds checks and no vector prologues, a fraction of the loops' instructions at small N
+/// (docs/benchmarks.md). Same arithmetic as the tree path, so the test below
 /// (its twin) covers it too.
 #[inline(never)]
 fn factor_fixed<const N: usize>(h: &mut [Real]) -> Result<()> {

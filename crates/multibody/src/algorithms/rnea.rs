@@ -187,7 +187,7 @@ pub fn rnea<'a>(
 /// [`rnea`] at the poses already in `data`: for a caller that has just run an algorithm at the
 /// same `q` (forward kinematics, [`crate::crba_rows`], another RNEA) and wants several inverse
 /// dynamics at that configuration, as the balance controller does (RBDL's
-/// `update_kinematics = false`). Skips the joint sines and cosines and the poses, a third of an
+/// `update_kinematics = false`). Skips the joint sines and cosines and the poses, much of an
 /// RNEA at small n. The poses in `data` must be those of the intended `q`: stale poses give the
 /// inverse dynamics of another configuration, silently. Result in `data.tau`.
 pub fn rnea_at_poses<'a>(

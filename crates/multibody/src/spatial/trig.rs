@@ -1,8 +1,8 @@
 //! A fast `sin_cos` for joint angles, one at a time or for a whole slice.
 //!
 //! Why: every revolute joint needs `sin q` and `cos q` once per call of every algorithm, and
-//! `f64::sin_cos` calls the C library's `sin` and `cos` separately (about 20 ns for the pair on
-//! the benchmark machine, more than the rest of a planar joint's arithmetic in RNEA). This one
+//! `f64::sin_cos` calls the C library's `sin` and `cos` separately, which costs more than the
+//! rest of a planar joint's arithmetic in RNEA (docs/benchmarks.md). This one
 //! computes both from one argument reduction, to within 1 ulp of the library's result for |x|
 //! below 1e5 (its twin test compares the two on a dense grid and reports the largest error in
 //! ulps); beyond that, or for non-finite input, it defers to the library. [`sin_cos_slice`]
@@ -100,7 +100,7 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         // block over the last LANES angles, overlapping the block before (those angles get the
         // same values again): cheaper than two or three scalar kernels, and a zero-padded copy
         // would be a store and a wider reload. Without AVX a block is two 2-lane halves and
-        // the overlap measured 10-25 % slower than the scalar tail (portable build, N = 6)
+        // the overlap measured slower than the scalar tail (docs/benchmarks.md, "Measured choices")
         if let (Some(xb), Some(sb), Some(cb)) =
             (x.last_chunk::<LANES>(), sin.last_chunk_mut::<LANES>(), cos.last_chunk_mut::<LANES>())
         {
@@ -170,8 +170,8 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
 ///
 /// Why not [`block`]: for a block whose last lanes are padding the compiler drops the unused
 /// lanes and splits the rest into a 2-lane and a 1-lane copy of the kernel, twice the
-/// arithmetic of one 4-lane block (a 3-joint CRBA: 33.6 ns with [`block`], 30.6 with this).
-/// On full blocks, which it keeps whole, its own code measured 10-15 % faster than this.
+/// arithmetic of one 4-lane block; on full blocks, which it keeps whole, its own code is the
+/// faster one (both measured in docs/benchmarks.md, "Measured choices").
 /// With AVX a vector is one register; without, two 2-lane halves.
 #[inline(always)]
 fn padded_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
