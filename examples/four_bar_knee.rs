@@ -1,5 +1,5 @@
 //! A leg with a crossed four-bar knee balances on a pin at its ankle while following commands
-//! (issue 5, item 7; the paper's section 4: "it may contain kinematic loops").
+//! (the paper's section 4: "it may contain kinematic loops").
 //!
 //! The loop projection `qd = G_loop zd` (independent coordinates: ankle, knee, hip) composes
 //! with the balance mapping G: y2 is the actuated coordinate with the larger velocity gain, y3 the

@@ -128,7 +128,7 @@ fn gripper_mimic_through_the_cli() {
     assert!(v["constraint_forces"].as_array().unwrap().is_empty());
 }
 
-/// The keys of `planar dynamics --json` for a tree, exactly as issue 4 lists them: `tau` only
+/// The keys of `planar dynamics --json` for a tree, exactly as docs/urdf.md lists them: `tau` only
 /// with `--qdd` (inverse dynamics, which also echoes `qdd`), `qdd` only with `--tau` (forward
 /// dynamics, which also echoes `tau`).
 #[test]

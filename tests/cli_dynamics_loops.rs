@@ -1,4 +1,4 @@
-//! `planar dynamics` on files with `<loop_joint>` elements (issue 3, item 7): the binary's
+//! `planar dynamics` on files with `<loop_joint>` elements: the binary's
 //! `qdd` and `constraint_forces` against the library's KKT solution (the binary uses the
 //! projection), the projected equation of motion with the printed H and C, the consistency
 //! checks of q and qd, and the keys of the text output.

@@ -1,4 +1,4 @@
-//! More experiments (issue 6 item 6): the looped robot of the balance plugin (a leg with a
+//! More experiments: the looped robot of the balance plugin (a leg with a
 //! crossed four-bar knee) balancing under smooth commands, through the experiment runner and
 //! its scenario file (`scenarios/four_bar_knee.toml`), checked against a closed loop written out
 //! by hand around `multibody::loops::LoopSimulator` (Baumgarte stabilisation and projection, an

@@ -1,4 +1,4 @@
-//! The paper's section 5 reproduced (issue 6 item 5): Tc, Y1 and no fall, both readings of
+//! The paper's section 5 reproduced: Tc, Y1 and no fall, both readings of
 //! dY1/dt in eq. 32, the feed-forward comparison, and the scenario file against the built-in.
 
 use planar::balance::Y1Dot;
@@ -36,7 +36,7 @@ fn default_scenario_reproduces_the_paper() {
     for (ours, paper) in y1_figures(s).into_iter().zip(PAPER_Y1) {
         assert!(within(ours, paper, 0.05), "Y1 figure {ours} vs the paper's {paper}");
     }
-    // the trace has the columns of issue 6 item 4
+    // the trace has the columns that docs/experiments.md lists
     for c in [
         "t",
         "y2c",

@@ -1,4 +1,4 @@
-//! A real URDF robot balancing on a point foot (issue 6 item 6): ODRI's Bolt from
+//! A real URDF robot balancing on a point foot: ODRI's Bolt from
 //! example-robot-data, reduced to its sagittal plane and re-rooted at its right foot
 //! (`scenarios/bolt_point_foot.toml`); and the ground-contact fall, found by the parry query on
 //! the link shapes.

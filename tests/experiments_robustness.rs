@@ -1,4 +1,4 @@
-//! Robustness of the closed loop (issue 6 items 1 and 5): a long balanced hold, model error,
+//! Robustness of the closed loop: a long balanced hold, model error,
 //! effort limits, noise and zero-order hold, a velocity gain driven to zero, the double pendulum.
 
 use planar::balance::Y1Dot;

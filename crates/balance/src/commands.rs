@@ -325,7 +325,7 @@ impl Command {
         }
     }
 
-    /// The paper's section-5 command for y2 (issue 6 reconstruction): a step 0 -> 1 at 0.5 s, a
+    /// The paper's section-5 command for y2 (our reconstruction): a step 0 -> 1 at 0.5 s, a
     /// ramp 1 -> 0 over 2.5-4.5 s, `0.5 sin(2 pi (t - 5.5) / 2)` over 5.5-9.5 s, then zero until
     /// a ramp 0 -> 1.5 over 13.5-15 s (after the redefinition of y2).
     pub fn paper_y2() -> Self {

@@ -192,7 +192,7 @@ pub struct ExperimentSpec {
 }
 
 impl ExperimentSpec {
-    /// The paper's section 5 (issue 6's reconstruction of its schedule): the triple pendulum,
+    /// The paper's section 5 (our reconstruction of its schedule): the triple pendulum,
     /// p = 7 rad/s, y3 poles at 14 rad/s, feed-forward eqs. 41, 32 and `Lc ddot = y2c jerk / Y1`,
     /// `y2 = q2`, `y3 = q3` until 13.5 s, then G's first column `(1, -1)`; 18 s at 1 kHz, RK4,
     /// continuous control.

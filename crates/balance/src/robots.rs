@@ -1,4 +1,4 @@
-//! Example robots for balancing: a leg with a four-bar knee (issue 5, item 7).
+//! Example robots for balancing: a leg with a four-bar knee (a kinematic loop, the paper's section 4).
 
 use planar_multibody::loops::mechanisms::bar;
 use planar_multibody::{Inertia, JointSpec, LoopJointType, Model, ModelBuilder, Real, Result, Transform};

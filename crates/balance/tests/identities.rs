@@ -244,7 +244,7 @@ fn hanging_robot_has_an_imaginary_time_constant() {
     }
 }
 
-/// The identities of item 9 at random states of random robots with random G, as worst relative
+/// The paper's identities at random states of random robots with random G, as worst relative
 /// errors (printed for the record), and each joint's velocity gain against a system that
 /// balances with that joint alone (`Mapping::single_joint`).
 #[test]

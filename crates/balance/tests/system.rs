@@ -1,4 +1,4 @@
-//! The balance system's construction (item 1 of issue 5): the fictitious prismatic joint 0 of
+//! The balance system's construction: the fictitious prismatic joint 0 of
 //! eq. 7 is added internally and the user's model is left as it was; a robot described from its
 //! floating base, re-rooted at its stance foot, is the paper's mechanism on one point, and its
 //! plant quantities are the physical ones of the original description.

@@ -307,7 +307,7 @@ fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// The issue tracker and the URDF work call building errors `ModelError`; it is the same type.
+/// Another name for [`Error`], for the errors of building or loading a model.
 pub type ModelError = Error;
 
 /// Checks that a slice has the model's length and only finite entries.

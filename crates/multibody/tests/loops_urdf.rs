@@ -1,4 +1,4 @@
-//! The `<loop_joint>` element of the URDF loader (issue 3, item 7) on cases the fixtures do
+//! The `<loop_joint>` element of the URDF loader on cases the fixtures do
 //! not cover: a prismatic guide on a tilted line given by a rotated `<origin>` (and the same
 //! rotation in `<child_origin>`), a `fixed` loop joint (a weld) to a rotated base frame, a
 //! revolute axis along -n, and the named errors of a malformed element. Positions are checked
