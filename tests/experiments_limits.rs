@@ -48,7 +48,7 @@ fn a_joint_ramped_past_its_limit_stops_there_and_the_contact_is_reported() {
     let r = run(s.spec.clone()).unwrap();
     let q3 = r.trace.column("q3").unwrap();
     let max = q3.iter().fold(0.0_f64, |a, x| a.max(x.abs()));
-    // the stop holds q3 at 0.5 rad (to round-off), where it used to reach 1.5
+    // the stop holds q3 at 0.5 rad (to round-off), where without limits it reaches 1.5
     assert!(max <= 0.5 + 1e-9, "q3 reached {max}");
     assert!((max - 0.5).abs() < 1e-9, "q3 rests on its stop: {max}");
     let first = r.summary.limit_events.iter().find(|c| c.joint == "q3").expect("a contact of q3");

@@ -1,6 +1,6 @@
 //! Trust at the edges of the URDF loader: bounded input, every number checked, the oddities of
-//! published robots, and linear-time loading of long chains. Each test reproduces one way the
-//! loader used to fail (a stack overflow, a hang, a silently dropped value, a refused robot).
+//! published robots, and linear-time loading of long chains. Each test pins one way a URDF
+//! loader can fail (a stack overflow, a hang, a silently dropped value, a refused robot).
 
 use planar::multibody::urdf::{self, JointRole, LoadOptions, PlaneChoice};
 use planar::multibody::{Data, Error, center_of_mass, forward_kinematics};
@@ -34,7 +34,7 @@ fn limit_error(e: Error) -> (u64, String, u64, &'static str) {
     }
 }
 
-/// 12,000 nested unknown elements used to overflow the stack of urdf-rs's recursive descent;
+/// 12,000 nested unknown elements would overflow the stack of urdf-rs's recursive descent;
 /// the flat depth scan refuses them before any parser, naming the line and the option.
 #[test]
 fn nesting_bomb_is_refused_before_any_parser() {
@@ -127,8 +127,8 @@ fn chain_text(n: usize) -> String {
     s
 }
 
-/// Chains of 3,000 and 10,000 links load and build (the old singularity test refused them and
-/// the build was cubic in the number of links); the upright chain's centre of mass is at half
+/// Chains of 3,000 and 10,000 links load and build (a singularity test against H's diagonal would
+/// refuse them, a dense H would make the build cubic); the upright chain's centre of mass is at half
 /// its height.
 #[test]
 fn long_urdf_chains_load_and_build() {
@@ -143,7 +143,7 @@ fn long_urdf_chains_load_and_build() {
 }
 
 /// Materials play no role in dynamics: an empty `<texture/>`, a material without a name or a
-/// `<safety_controller>` without its required attribute no longer stop urdf-rs, and the line
+/// `<safety_controller>` without its required attribute do not stop the loader, and the line
 /// numbers of later errors are those of the file.
 #[test]
 fn harmless_oddities_are_accepted() {
@@ -420,8 +420,8 @@ fn massless_subtrees_are_all_reported_and_welded_on_request() {
 }
 
 /// A humanoid-like tree with more yaw joints (axes along gravity) than pitch joints: detection
-/// used to pick the horizontal x-y plane and drop gravity; it now takes the sagittal plane of
-/// the pitch joints (locking the yaws), and a robot whose every axis is vertical needs an
+/// takes the sagittal plane of the pitch joints (locking the yaws) rather than the horizontal
+/// x-y plane without gravity, and a robot whose every axis is vertical needs an
 /// explicit plane.
 #[test]
 fn auto_plane_keeps_gravity() {
