@@ -9,7 +9,7 @@
 
 use crate::error::{Error, Result};
 use crate::joint::{JointLimits, JointType};
-use crate::model::{Coupling, Frame, LoopJoint, LoopJointType, Model};
+use crate::model::{Coupling, Frame, LoopJoint, LoopJointType, Model, Topology};
 use crate::spatial::{ArticulatedInertia, Inertia, Real, Transform};
 use std::collections::{HashMap, HashSet};
 
@@ -181,6 +181,7 @@ impl ModelBuilder {
                 children: vec![Vec::new()],
                 loop_joints: Vec::new(),
                 couplings: Vec::new(),
+                topology: Topology::of(&[0], &[JointType::Revolute], &[Transform::IDENTITY]),
             },
             links: vec![Link { body: 0, link_x_body: Transform::IDENTITY }],
             link_index: HashMap::from([(BASE.to_string(), 0)]),
@@ -451,7 +452,8 @@ impl ModelBuilder {
 
     /// Validates the whole tree and returns the immutable model. Cost: O(n).
     pub fn build(&self) -> Result<Model> {
-        let m = self.model.clone();
+        let mut m = self.model.clone();
+        m.refresh_topology();
         if !(m.gravity[0].is_finite() && m.gravity[1].is_finite()) {
             return Err(Error::NonFinite { what: "gravity", location: "model".into() });
         }

@@ -27,7 +27,8 @@
 //! Cost: O(n).
 
 use crate::error::{Error, Result};
-use crate::model::{Frame, JointLimits, JointType, Model};
+use crate::joint::{JointLimits, JointType};
+use crate::model::{Frame, Model};
 
 use crate::spatial::{Inertia, Real, Transform};
 
@@ -263,6 +264,7 @@ pub fn reroot(model: &Model, stance: &str, contact: [Real; 2], options: &RerootO
             });
         }
     }
+    m.refresh_topology();
     let old_body = order.clone();
     Ok(Rerooted { model: m, joints, old_body, new_x_old, dropped })
 }

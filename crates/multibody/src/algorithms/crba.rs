@@ -29,7 +29,8 @@
 use crate::algorithms::kinematics::{poses, x_up_from};
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
-use crate::model::{JointType, Model};
+use crate::joint::JointType;
+use crate::model::Model;
 use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma, trig};
 use nalgebra::DMatrix;
 
@@ -50,10 +51,10 @@ pub(crate) fn composites(model: &Model, data: &mut Data) {
 /// the composite inertias in world coordinates (`data.i_c_world`).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
-    // a short chain with a finite q of the right length: the fused pass, which checks those
-    // itself on its fixed-size arrays (cheaper than the general checks); anything else, bad
-    // input included, goes on to them
-    if (1..SMALL_FUSED).contains(&n) && FUSED[n - 1](model, data, q) {
+    // a short chain (the topology says so) with a finite q of the right length: the fused
+    // pass, which checks q itself on its fixed-size arrays (cheaper than the general checks);
+    // anything else, bad input included, goes on to them
+    if model.topology.chain && (1..SMALL_FUSED).contains(&n) && FUSED[n - 1](model, data, q) {
         return Ok(&data.h);
     }
     check_vec("q", q, n)?;
@@ -110,9 +111,8 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
     fn tail_mut<T, const N: usize>(v: &mut [T]) -> Option<&mut [T; N]> {
         v.get_mut(1..).and_then(|v| v.first_chunk_mut::<N>())
     }
-    let (Ok(q), Some(parent), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
+    let (Ok(q), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
         <&[Real; N]>::try_from(q),
-        tail::<_, N>(&model.parent),
         tail::<_, N>(&model.joint_type),
         tail::<_, N>(&model.x_tree),
         tail::<_, N>(&model.inertia),
@@ -120,16 +120,14 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
     ) else {
         return false;
     };
-    // a chain: body i + 1 on body i
-    if !(0..N).fold(true, |ok, i| ok & (parent[i] == i)) {
-        return false;
-    }
     debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
     let (Some(x_up), Some(x_world)) = (tail_mut::<_, N>(&mut data.x_up), tail_mut::<_, N>(&mut data.x_world))
     else {
         return false;
     };
-    if let Some(sign) = revolute_signs(joint, x_tree) {
+    if model.topology.unrotated_revolute
+        && let Some(&sign) = model.topology.signs.first_chunk::<N>()
+    {
         return revolute_chain_fixed(
             sign,
             q,
@@ -262,30 +260,6 @@ fn revolute_chain_fixed<const N: usize>(
         h[c][c] = entry(c, c) + arm[c];
     }
     true
-}
-
-/// The bits of 1.0.
-const ONE_BITS: u64 = 1.0f64.to_bits();
-
-/// The sign of each joint (+1 about z, -1 about -z) when every joint of the chain is revolute
-/// on a placement without rotation (what [`crba_chain_fixed`] needs to take each body's angle
-/// as the sum of the joint angles); `None` otherwise.
-#[inline(always)]
-fn revolute_signs<const N: usize>(joint: &[JointType; N], x_tree: &[Transform; N]) -> Option<[Real; N]> {
-    let mut sign = [0.0; N];
-    for i in 0..N {
-        sign[i] = match joint[i] {
-            JointType::Revolute => 1.0,
-            JointType::RevoluteCw => -1.0,
-            JointType::Prismatic { .. } => return None,
-        };
-        // no rotation: cos 1 and sin +0 exactly, tested on the bits (one integer test per
-        // joint; a sine of -0 takes the general way)
-        if (x_tree[i].c.to_bits() ^ ONE_BITS) | x_tree[i].s.to_bits() != 0 {
-            return None;
-        }
-    }
-    Some(sign)
 }
 
 /// One body of a chain's inward pass (steps 1 and 2 of the module documentation): the
@@ -637,13 +611,6 @@ mod tests {
         })
     }
 
-    /// Whether [`crba_chain_fixed`] takes the summed angles on this chain of N joints.
-    fn takes_sums<const N: usize>(model: &Model) -> bool {
-        let joint = model.joint_type[1..].first_chunk::<N>().expect("N joints");
-        let x_tree = model.x_tree[1..].first_chunk::<N>().expect("N joints");
-        revolute_signs(joint, x_tree).is_some()
-    }
-
     /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses
     /// and composites. With a prismatic joint or a rotated placement (`mixed_chain`) it is the
     /// same arithmetic, so to the last bit for the poses; on a revolute chain the bodies'
@@ -653,17 +620,7 @@ mod tests {
         let mut worst_h: Real = 0.0;
         for n in 1..SMALL_FUSED {
             for (model, summed) in [(mixed_chain(n), false), (revolute_chain(n), true)] {
-                let takes_sums = [
-                    takes_sums::<1>,
-                    takes_sums::<2>,
-                    takes_sums::<3>,
-                    takes_sums::<4>,
-                    takes_sums::<5>,
-                    takes_sums::<6>,
-                    takes_sums::<7>,
-                    takes_sums::<8>,
-                ];
-                assert_eq!(takes_sums[n - 1](&model), summed, "n {n}: which poses");
+                assert_eq!(model.topology().is_unrotated_revolute(), summed, "n {n}: which poses");
                 let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
                 for t in 0..20 {
                     let q: Vec<Real> =

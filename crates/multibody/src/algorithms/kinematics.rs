@@ -13,7 +13,7 @@
 
 use crate::data::Data;
 use crate::error::{Result, check_vec};
-use crate::model::JointType;
+use crate::joint::JointType;
 use crate::model::Model;
 use crate::spatial::{Motion, Real, Transform, trig};
 use nalgebra::DMatrix;
