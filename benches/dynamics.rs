@@ -93,11 +93,11 @@ fn simulator(c: &mut Criterion) {
         ("resting", 0.5, LimitMode::Enforce),
     ];
     for (label, limit, mode) in cases {
-        let mut model = models::triple_pendulum();
-        for l in model.limits.iter_mut().skip(1) {
-            l.lower = -limit;
-            l.upper = limit;
+        let mut b = ModelBuilder::from_model(&models::triple_pendulum());
+        for j in ["q1", "q2", "q3"] {
+            b.update_joint_limits(j, |l| (l.lower, l.upper) = (-limit, limit)).expect("valid limits");
         }
+        let model = b.build().expect("a valid model");
         let mut sim = Simulator::new(&model, SimOptions { limits: mode, ..SimOptions::default() });
         let (mut q, mut qd) = if limit < 1.0 {
             (vec![0.5; 3], vec![0.0; 3])

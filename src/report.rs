@@ -514,16 +514,16 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
     let mut q = vec![0.0; model.nv()];
     // the points of one frame: (body origins, frame points, point masses, com)
     let points = |data: &Data| -> Vec<[Real; 2]> {
-        let mut p: Vec<[Real; 2]> = (1..model.nb).map(|i| data.x_world[i].r).collect();
-        for f in &model.frames {
+        let mut p: Vec<[Real; 2]> = (1..model.nb()).map(|i| data.x_world[i].r).collect();
+        for f in model.frames() {
             p.push(data.x_world[f.body].inv_apply_point(f.frame_x_body.r));
         }
-        for lj in &model.loop_joints {
+        for lj in model.loop_joints() {
             p.push(data.x_world[lj.body_a].inv_apply_point(lj.frame_a.r));
         }
-        for i in 1..model.nb {
-            if model.inertia[i].m > 0.0 {
-                p.push(data.x_world[i].inv_apply_point(model.inertia[i].com()));
+        for i in 1..model.nb() {
+            if model.inertias()[i].m > 0.0 {
+                p.push(data.x_world[i].inv_apply_point(model.inertias()[i].com()));
             }
         }
         p
@@ -558,7 +558,7 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
     let (cx, cy) = (0.5 * x0 + 0.5 * x1, 0.5 * y0 + 0.5 * y1);
     let (half_w, half_h) = (0.5 * x1 - 0.5 * x0, 0.5 * y1 - 0.5 * y0);
     // the support reaction's scale (m per N): the weight as 40% of the view's height
-    let weight = model.inertia.iter().map(|i| i.m).sum::<Real>() * model.gravity[1].abs();
+    let weight = model.inertias().iter().map(|i| i.m).sum::<Real>() * model.gravity()[1].abs();
     let arrow = if weight > 0.0 && weight.is_finite() { 0.8 * half_h / weight } else { 0.0 };
     let (w, h) = (360usize, 300usize);
     let span = (half_w / (0.5 * w as Real)).max(half_h / (0.5 * h as Real)) * 1.15;
@@ -585,33 +585,33 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
         let g = to_px(support);
         canvas.line((0.0, g.1 + 1.0), (w as Real, g.1 + 1.0), 2.0, 5);
         // links
-        for i in 2..model.nb {
-            let pa = model.parent[i];
+        for i in 2..model.nb() {
+            let pa = model.parents()[i];
             canvas.line(to_px(data.x_world[pa].r), to_px(data.x_world[i].r), 4.0, 2);
         }
-        for fr in &model.frames {
+        for fr in model.frames() {
             let end = data.x_world[fr.body].inv_apply_point(fr.frame_x_body.r);
             canvas.line(to_px(data.x_world[fr.body].r), to_px(end), 4.0, 2);
         }
         // loop joints: each side from its body's origin to the joint, which closes the loop
-        for lj in &model.loop_joints {
+        for lj in model.loop_joints() {
             for (body, frame) in [(lj.body_a, &lj.frame_a), (lj.body_b, &lj.frame_b)] {
                 let end = data.x_world[body].inv_apply_point(frame.r);
                 canvas.line(to_px(data.x_world[body].r), to_px(end), 4.0, 2);
             }
         }
         // a last link without a frame (nothing else draws it): origin to centre of mass
-        for i in 1..model.nb {
-            let inertia = &model.inertia[i];
-            let leaf = model.children[i].is_empty() && !model.frames.iter().any(|f| f.body == i);
+        for i in 1..model.nb() {
+            let inertia = &model.inertias()[i];
+            let leaf = model.children()[i].is_empty() && !model.frames().iter().any(|f| f.body == i);
             if leaf && inertia.m > 0.0 {
                 let c = data.x_world[i].inv_apply_point(inertia.com());
                 canvas.line(to_px(data.x_world[i].r), to_px(c), 4.0, 2);
             }
         }
-        for i in 1..model.nb {
+        for i in 1..model.nb() {
             canvas.disc(to_px(data.x_world[i].r).0, to_px(data.x_world[i].r).1, 4.0, 1);
-            let inertia = &model.inertia[i];
+            let inertia = &model.inertias()[i];
             if inertia.m > 0.0 {
                 let p = to_px(data.x_world[i].inv_apply_point(inertia.com()));
                 canvas.disc(p.0, p.1, 2.0 + 6.0 * inertia.m.sqrt(), 1);
@@ -620,8 +620,8 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
         // centre of mass and its projection
         let mut com = [0.0, 0.0];
         let mut m = 0.0;
-        for i in 1..model.nb {
-            let inertia = &model.inertia[i];
+        for i in 1..model.nb() {
+            let inertia = &model.inertias()[i];
             let p = data.x_world[i].inv_apply_point(inertia.com());
             com[0] += inertia.m * p[0];
             com[1] += inertia.m * p[1];

@@ -586,7 +586,7 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                 (Some(link), Some(c)) => {
                     let rr = crate::multibody::reroot::reroot(&m, link, c, &Default::default())
                         .map_err(|e| cx.invalid("robot.stance", e.to_string()))?;
-                    urdf_support = Some(rr.model.joint_names[1].clone());
+                    urdf_support = Some(rr.model.joint_names()[1].clone());
                     geometry = Some(report.geometry.rerooted(&rr.old_body, &rr.new_x_old));
                     rr.model
                 }

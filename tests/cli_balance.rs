@@ -255,7 +255,7 @@ fn urdf_robot_that_needs_reducing() {
         run(&[&[path, "--lock-nonplanar"][..], &stance, &["--q", &zeros, "--qd", &zeros, "--json"]].concat());
     assert!(ok, "{err}");
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let support = r.model.joint_names[1].clone();
+    let support = r.model.joint_names()[1].clone();
     let na = n - 1;
     let mut sys = planar::balance::BalanceSystem::new(
         &r.model,

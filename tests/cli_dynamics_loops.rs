@@ -39,9 +39,9 @@ fn check_file(name: &str, q_guess: &str, qd_guess: &str, tau: &[f64]) -> (Vec<f6
     assert!(v["acceleration_residual"].as_f64().unwrap() < 1e-9);
     // one force per loop joint, equal to the KKT multipliers' forces
     let forces = v["constraint_forces"].as_array().unwrap();
-    assert_eq!(forces.len(), m.loop_joints.len());
+    assert_eq!(forces.len(), m.loop_joints().len());
     for (l, f) in forces.iter().enumerate() {
-        assert_eq!(f["loop_joint"], m.loop_joints[l].name.as_str());
+        assert_eq!(f["loop_joint"], m.loop_joints()[l].name.as_str());
         let lib = ld.loop_forces[l];
         let fs = [f["n"].as_f64().unwrap(), f["fx"].as_f64().unwrap(), f["fy"].as_f64().unwrap()];
         let lf = [lib.n, lib.fx, lib.fy];

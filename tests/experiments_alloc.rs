@@ -43,8 +43,9 @@ fn steps_at_the_joint_limits_do_not_allocate() {
     let mut spec = ExperimentSpec::paper_section5();
     spec.compare_without_feedforward = false;
     spec.duration = 13.0;
-    spec.model.limits[3].lower = -0.5;
-    spec.model.limits[3].upper = 0.5;
+    let mut b = planar::multibody::ModelBuilder::from_model(&spec.model);
+    b.update_joint_limits("q3", |l| (l.lower, l.upper) = (-0.5, 0.5)).unwrap();
+    spec.model = b.build().unwrap();
     let mut e = Experiment::new(spec).unwrap();
     let before = count();
     while e.step() {}

@@ -133,8 +133,8 @@ fn four_bar_knee_scenario_balances_through_the_runner() {
     // the support reaction is the momentum balance m c_ddot = f + m g (c_ddot by central
     // differences of the recorded motion, 1 ms apart; away from the commands' segment ends,
     // where the jerk of c jumps and the difference quotient is off by (jump) h / 6)
-    let m: f64 = model.inertia.iter().map(|i| i.m).sum();
-    let g = model.gravity;
+    let m: f64 = model.inertias().iter().map(|i| i.m).sum();
+    let g = model.gravity();
     let t = col("t");
     let (rx, ry) = (col("reaction_x"), col("reaction_y"));
     let mut data = Data::new(&model);

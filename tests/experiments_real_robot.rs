@@ -64,10 +64,13 @@ fn a_link_below_the_ground_is_a_fall_naming_the_link() {
     spec.duration = 0.01;
     let mut d = Data::new(&spec.model);
     forward_kinematics(&spec.model, &mut d, &spec.q0).unwrap();
-    let lowest = (2..spec.model.nb)
+    let lowest = (2..spec.model.nb())
         .flat_map(|i| {
             let m = &spec.model;
-            [d.x_world[i].inv_apply_point([0.0, 0.0])[1], d.x_world[i].inv_apply_point(m.inertia[i].com())[1]]
+            [
+                d.x_world[i].inv_apply_point([0.0, 0.0])[1],
+                d.x_world[i].inv_apply_point(m.inertias()[i].com())[1],
+            ]
         })
         .fold(f64::INFINITY, f64::min);
     assert!(lowest < -0.05);

@@ -364,7 +364,7 @@ fn indefinite_inertia_is_repaired_on_request() {
         other => panic!("{other:?}"),
     }
     let (m, report) = load(&text(0.013), &LoadOptions { repair_inertia: true, ..defaults() }).unwrap();
-    assert!((m.inertia[1].i_com() - 0.0115).abs() < 1e-15, "{}", m.inertia[1].i_com());
+    assert!((m.inertias()[1].i_com() - 0.0115).abs() < 1e-15, "{}", m.inertias()[1].i_com());
     assert!(
         report.warnings.iter().any(|w| w.contains("link `antenna`") && w.contains("repaired")),
         "{:?}",
@@ -413,7 +413,7 @@ fn massless_subtrees_are_all_reported_and_welded_on_request() {
     assert!(ra.warnings.iter().any(|w| w.contains("f1, f2, g1")), "{:?}", ra.warnings);
     let locks = vec![("f1".into(), 0.0), ("f2".into(), 0.0), ("g1".into(), 0.2)];
     let (b, rb) = load(&text, &LoadOptions { locks, ..defaults() }).unwrap();
-    assert_eq!((a.nv(), a.total_mass(), a.frames.len()), (b.nv(), b.total_mass(), b.frames.len()));
+    assert_eq!((a.nv(), a.total_mass(), a.frames().len()), (b.nv(), b.total_mass(), b.frames().len()));
     let role = |r: &urdf::Report, j: &str| r.joints.iter().find(|x| x.name == j).unwrap().role.clone();
     assert_eq!(role(&ra, "g1"), JointRole::Locked { value: 0.2, nonplanar: false });
     assert_eq!(role(&ra, "g1"), role(&rb, "g1"));
@@ -455,7 +455,7 @@ fn auto_plane_keeps_gravity() {
     text += "</robot>";
     let (m, r) = load(&text, &LoadOptions { lock_nonplanar: true, ..defaults() }).unwrap();
     assert_eq!((r.plane.name.as_str(), r.plane.detected), ("xz", true));
-    assert_eq!(m.gravity, [0.0, -9.81]);
+    assert_eq!(m.gravity(), [0.0, -9.81]);
     assert_eq!(m.nv(), 2, "the two hip pitch joints");
     // every axis vertical: an error that asks for the plane; forced, the warning says where
     // gravity went
@@ -465,7 +465,7 @@ fn auto_plane_keeps_gravity() {
         other => panic!("{other:?}"),
     }
     let (m, r) = load(&flat, &LoadOptions { plane: PlaneChoice::Xy, ..defaults() }).unwrap();
-    assert_eq!((m.nv(), m.gravity), (7, [0.0, 0.0]));
+    assert_eq!((m.nv(), m.gravity()), (7, [0.0, 0.0]));
     assert!(r.warnings.iter().any(|w| w.contains("no gravity")));
 }
 

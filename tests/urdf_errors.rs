@@ -242,6 +242,6 @@ fn limit_without_velocity() {
     }
     // URDF 1.2: velocity is optional and unlimited
     let (m, _) = urdf::load(&text(r#"version="1.2""#), &LoadOptions::default()).unwrap();
-    assert_eq!(m.limits[1].effort, 3.0);
-    assert!(m.limits[1].velocity.is_infinite());
+    assert_eq!(m.limits()[1].effort, 3.0);
+    assert!(m.limits()[1].velocity.is_infinite());
 }

@@ -61,7 +61,7 @@ fn mass_from_geometry_and_density() {
     let (m, report) =
         urdf::load(text, &LoadOptions { density: Some(50.0), ..LoadOptions::default() }).unwrap();
     let mass = 50.0 * 0.3 * 0.1;
-    let i = m.inertia[1];
+    let i = m.inertias()[1];
     assert!((i.m - mass).abs() < 1e-12);
     assert!((i.com()[0] - 0.4).abs() < 1e-12 && i.com()[1].abs() < 1e-12);
     assert!((i.i_com() - mass * (0.09 + 0.01) / 12.0).abs() < 1e-12);
@@ -164,9 +164,9 @@ fn skeleton_lowest_point_is_the_lowest_joint_or_mass() {
         let q: Vec<f64> = (0..3).map(|k| 2.5 * ((case * 3 + k) as f64 * 0.913).sin()).collect();
         forward_kinematics(&m, &mut d, &q).unwrap();
         let mut lowest = f64::INFINITY;
-        for i in 1..m.nb {
+        for i in 1..m.nb() {
             let o = d.x_world[i].inv_apply_point([0.0, 0.0]);
-            let c = d.x_world[i].inv_apply_point(m.inertia[i].com());
+            let c = d.x_world[i].inv_apply_point(m.inertias()[i].com());
             if i >= 2 {
                 lowest = lowest.min(o[1]);
             }

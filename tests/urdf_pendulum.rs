@@ -63,7 +63,7 @@ fn axes_along_minus_y_equal_code_model() {
     let (m, report) = load("triple_pendulum_neg_y.urdf");
     assert_eq!(report.plane.name, "xz");
     assert!(report.plane.detected);
-    assert_eq!(m.gravity, [0.0, -9.81]);
+    assert_eq!(m.gravity(), [0.0, -9.81]);
     compare(&m);
     // q is q: the URDF's q1 is model index 0
     let q1 = report.joints.iter().find(|j| j.name == "q1").unwrap();
@@ -178,7 +178,7 @@ fn rolled_and_yawed_joint_frames_give_the_same_pendulum() {
     );
     let (m, report) = urdf::load(&text, &LoadOptions::default()).unwrap();
     assert_eq!(report.plane.name, "xz");
-    assert!(m.joint_type[1..].iter().all(|t| *t == planar::multibody::JointType::Revolute));
+    assert!(m.joint_types()[1..].iter().all(|t| *t == planar::multibody::JointType::Revolute));
     // link 3's planar frame is turned by 180 degrees (its x axis is world -x)
     let l3 = report.links.iter().find(|l| l.name == "link3").unwrap();
     assert!((l3.pose_world[2].abs() - std::f64::consts::PI).abs() < 1e-12, "{:?}", l3.pose_world);
@@ -186,7 +186,7 @@ fn rolled_and_yawed_joint_frames_give_the_same_pendulum() {
     // the tip frame is at the end of the chain: (0, 0.8) at q = 0
     let mut d = Data::new(&m);
     planar::multibody::forward_kinematics(&m, &mut d, &[0.0; 3]).unwrap();
-    let tip = &m.frames[m.frame_id("tip").unwrap()];
+    let tip = &m.frames()[m.frame_id("tip").unwrap()];
     let p = planar::multibody::body_point_world(&d, tip.body, tip.frame_x_body.r);
     assert!(p[0].abs() < 1e-12 && (p[1] - 0.8).abs() < 1e-12, "{p:?}");
 }

@@ -115,7 +115,7 @@ fn fixed_joints_merge_mass_com_and_inertia() {
     let d2 = |p: [f64; 2]| (p[0] - com[0]).powi(2) + (p[1] - com[1]).powi(2);
     let i_com = 0.05 + m1 * d2(arm) + 0.002 + m2 * d2(sensor);
     let body = m.body_id("arm").unwrap();
-    let ine = m.inertia[body];
+    let ine = m.inertias()[body];
     assert!((ine.m - mass).abs() < 1e-14);
     assert!((ine.com()[0] - com[0]).abs() < 1e-14 && (ine.com()[1] - com[1]).abs() < 1e-14);
     assert!((ine.i_com() - i_com).abs() < 1e-14, "{} vs {i_com}", ine.i_com());
@@ -126,7 +126,7 @@ fn fixed_joints_merge_mass_com_and_inertia() {
     // forearm + tool: tool mounted at (0.4, 0) pitched by 0.2, its centre at (0.05, 0) -> in the
     // forearm's axes (0.4 + 0.05 cos 0.2, -0.05 sin 0.2)
     let tool = [0.4 + 0.05 * 0.2f64.cos(), -0.05 * 0.2f64.sin()];
-    let fore = m.inertia[m.body_id("forearm").unwrap()];
+    let fore = m.inertias()[m.body_id("forearm").unwrap()];
     let fm = 1.3;
     let fc = [(1.0 * 0.2 + 0.3 * tool[0]) / fm, (0.3 * tool[1]) / fm];
     assert!((fore.m - fm).abs() < 1e-14);
@@ -152,12 +152,12 @@ fn branched_biped_with_floating_base_and_locked_rolls() {
     let roll = report.joints.iter().find(|j| j.name == "right_hip_roll").unwrap();
     assert_eq!(roll.role, JointRole::Locked { value: 0.0, nonplanar: true });
     // axis signs: pitch about +y turns clockwise, the ankles about -y counter-clockwise
-    assert_eq!(m.joint_type[m.joint_body("left_knee").unwrap()], JointType::RevoluteCw);
-    assert_eq!(m.joint_type[m.joint_body("left_ankle").unwrap()], JointType::Revolute);
+    assert_eq!(m.joint_types()[m.joint_body("left_knee").unwrap()], JointType::RevoluteCw);
+    assert_eq!(m.joint_types()[m.joint_body("left_ankle").unwrap()], JointType::Revolute);
     // branches: both hips hang on the torso
     let torso = m.body_id("torso").unwrap();
-    assert_eq!(m.parent[m.joint_body("left_hip_pitch").unwrap()], torso);
-    assert_eq!(m.parent[m.joint_body("right_hip_pitch").unwrap()], torso);
+    assert_eq!(m.parents()[m.joint_body("left_hip_pitch").unwrap()], torso);
+    assert_eq!(m.parents()[m.joint_body("right_hip_pitch").unwrap()], torso);
     // the floating base starts at the file's origin (0, 1.0): the torso's COM at q = 0
     let q = vec![0.0; m.nv()];
     let mut d = Data::new(&m);
@@ -199,7 +199,7 @@ fn forced_planes() {
     let o = LoadOptions { plane: PlaneChoice::Normal([0.0, 1.0, 0.0]), ..Default::default() };
     let (m, r) = load_with("triple_pendulum_neg_y.urdf", o);
     assert_eq!(r.plane.x_axis, [-1.0, 0.0, 0.0]);
-    assert!(m.joint_type[1..].iter().all(|t| *t == JointType::RevoluteCw));
+    assert!(m.joint_types()[1..].iter().all(|t| *t == JointType::RevoluteCw));
     assert!(dynamics_difference(&m, &planar::multibody::models::triple_pendulum()) < 1e-12);
     assert!("0,1,0".parse::<PlaneChoice>().is_ok());
     assert!("0,0,0".parse::<PlaneChoice>().is_err());
@@ -211,14 +211,14 @@ fn gripper_mimic_becomes_a_coupling() {
     let (m, report) = load_with("gripper.urdf", LoadOptions::default());
     assert_eq!(m.nv(), 3);
     assert_eq!(report.mimics.len(), 1);
-    assert_eq!(m.couplings.len(), 1);
-    let c = &m.couplings[0];
+    assert_eq!(m.couplings().len(), 1);
+    let c = &m.couplings()[0];
     assert_eq!(c.joint, m.joint_index("right_finger_joint").unwrap());
     assert_eq!(c.source, m.joint_index("left_finger_joint").unwrap());
     assert_eq!((c.multiplier, c.offset), (1.0, 0.0));
     // prismatic axes: left along -x, right along +x
     assert_eq!(
-        m.joint_type[m.joint_body("left_finger_joint").unwrap()],
+        m.joint_types()[m.joint_body("left_finger_joint").unwrap()],
         JointType::Prismatic { axis: [-1.0, 0.0] }
     );
     // with q_right = q_left the fingers open symmetrically: the coupling residual is zero
@@ -233,7 +233,7 @@ fn gripper_mimic_becomes_a_coupling() {
 fn loop_joint_element_closes_the_four_bar() {
     let (m, report) = load_with("four_bar.urdf", LoadOptions::default());
     assert_eq!(m.nv(), 3);
-    assert_eq!(m.loop_joints.len(), 1);
+    assert_eq!(m.loop_joints().len(), 1);
     assert_eq!(report.loop_joints[0].raw.name, "close");
     assert_eq!(m.constraint_rows(), 2);
     // assemble at crank angle theta2 and compare the coupler end with the rocker end
@@ -320,12 +320,12 @@ fn real_robot_double_pendulum_with_stl_meshes() {
 fn limits_damping_and_friction_are_kept() {
     let (m, _) = load_with("biped.urdf", LoadOptions { lock_nonplanar: true, ..Default::default() });
     let k = m.joint_body("left_knee").unwrap();
-    let l = m.limits[k];
+    let l = m.limits()[k];
     assert_eq!((l.lower, l.upper, l.effort, l.velocity), (-2.0, 2.0, 50.0, 10.0));
-    assert_eq!((m.damping[k], m.friction[k]), (0.1, 0.05));
+    assert_eq!((m.damping()[k], m.friction()[k]), (0.1, 0.05));
     // a continuous joint has no position limits
     let s = m.joint_body("shoulder").unwrap();
-    assert!(m.limits[s].lower.is_infinite() && m.limits[s].upper.is_infinite());
+    assert!(m.limits()[s].lower.is_infinite() && m.limits()[s].upper.is_infinite());
 }
 
 fn multi_dof(kind: &str, axis: &str, parent_is_root: bool) -> String {
@@ -455,7 +455,7 @@ fn detected_and_forced_planes_give_the_same_model() {
     let (b, rb) = urdf::load(&text, &weightless).unwrap();
     assert_eq!((ra.plane.name.as_str(), ra.plane.normal, ra.plane.detected), ("xy", [0.0, 0.0, 1.0], false));
     assert_eq!((rb.plane.name.as_str(), rb.plane.detected), ("xy", true));
-    assert_eq!(a.gravity, [0.0, 0.0]);
+    assert_eq!(a.gravity(), [0.0, 0.0]);
     assert!(ra.warnings.iter().any(|w| w.contains("no gravity")), "{:?}", ra.warnings);
     assert_eq!(dynamics_difference(&a, &b), 0.0);
     let code = planar::multibody::models::triple_pendulum();

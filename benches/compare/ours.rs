@@ -343,7 +343,7 @@ fn phases(mechs: &[(String, Model)]) {
         );
         // the balance crate's whole plant-gain update (eqs. 5, 8-12, 18-25, 35-40), where the
         // mechanism stands on a revolute joint on the fixed base (not the floating biped)
-        if let Ok(mut sys) = BalanceSystem::with_identity(model, &model.joint_names[1]) {
+        if let Ok(mut sys) = BalanceSystem::with_identity(model, &model.joint_names()[1]) {
             line(
                 "balance_update",
                 name,
@@ -434,11 +434,11 @@ impl<const N: usize> FloorChain<N> {
             i_com: [0.0; N],
         };
         for k in 0..N {
-            let (x, b) = (model.x_tree[k + 1], model.inertia[k + 1]);
+            let (x, b) = (model.x_tree()[k + 1], model.inertias()[k + 1]);
             if x.c != 1.0
                 || x.s != 0.0
-                || model.armature[k + 1] != 0.0
-                || !model.joint_type[k + 1].is_revolute()
+                || model.armature()[k + 1] != 0.0
+                || !model.joint_types()[k + 1].is_revolute()
             {
                 return None;
             }

@@ -141,12 +141,12 @@ fn load_model(args: &Args) -> Result<(Model, String), String> {
         let c = sized("contact", args.contact.as_deref().unwrap_or(""), 2)?;
         let r = planar::multibody::reroot::reroot(&model, link, [c[0], c[1]], &Default::default())
             .map_err(|e| e.to_string())?;
-        let support = r.model.joint_names[1].clone();
+        let support = r.model.joint_names()[1].clone();
         return Ok((r.model, support));
     }
     let support = match &args.support {
         Some(s) => s.clone(),
-        None => model.joint_names.get(1).cloned().ok_or("the model has no joints")?,
+        None => model.joint_names().get(1).cloned().ok_or("the model has no joints")?,
     };
     Ok((model, support))
 }

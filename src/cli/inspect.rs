@@ -160,14 +160,14 @@ pub fn stance(file: &str, model: &Model, link: &str, contact: [f64; 2]) -> Resul
 fn stance_joints(s: &Stance) -> Vec<(String, &'static str, String)> {
     use planar::multibody::reroot::JointOrigin;
     let m = &s.rerooted.model;
-    (1..m.nb)
+    (1..m.nb())
         .map(|i| {
             let from = match s.rerooted.joints[i - 1] {
                 JointOrigin::Support => "support at the contact".to_string(),
                 JointOrigin::Joint { sign, .. } if sign < 0.0 => "reversed (q' = -q)".to_string(),
                 JointOrigin::Joint { .. } => "kept".to_string(),
             };
-            (m.joint_names[i].clone(), joint_type_name(&m.joint_type[i]), from)
+            (m.joint_names()[i].clone(), joint_type_name(&m.joint_types()[i]), from)
         })
         .collect()
 }
@@ -179,8 +179,8 @@ pub fn describe_stance(s: &Stance) -> Value {
         .into_iter()
         .enumerate()
         .map(|(i, (name, ty, from))| {
-            json!({"index": i, "name": name, "type": ty, "parent": m.body_names[m.parent[i + 1]],
-                   "body": m.body_names[i + 1], "origin": from})
+            json!({"index": i, "name": name, "type": ty, "parent": m.body_names()[m.parents()[i + 1]],
+                   "body": m.body_names()[i + 1], "origin": from})
         })
         .collect();
     json!({"link": s.link, "contact": s.contact, "dof": m.nv(), "joints": joints, "dropped": s.rerooted.dropped})
@@ -205,17 +205,17 @@ fn joint_type_name(t: &JointType) -> &'static str {
 
 /// The JSON description of a reduced model.
 pub fn describe(model: &Model, report: &Report) -> Value {
-    let joints: Vec<Value> = (1..model.nb)
+    let joints: Vec<Value> = (1..model.nb())
         .map(|i| {
-            let l = &model.limits[i];
+            let l = &model.limits()[i];
             let mut j = json!({
-                "name": model.joint_names[i],
+                "name": model.joint_names()[i],
                 "index": i - 1,
-                "type": joint_type_name(&model.joint_type[i]),
-                "parent": model.body_names[model.parent[i]],
-                "body": model.body_names[i],
-                "damping": model.damping[i],
-                "friction": model.friction[i],
+                "type": joint_type_name(&model.joint_types()[i]),
+                "parent": model.body_names()[model.parents()[i]],
+                "body": model.body_names()[i],
+                "damping": model.damping()[i],
+                "friction": model.friction()[i],
             });
             // a limit that does not exist (infinite) is left out: JSON has no infinity, and
             // no `null` stands in for one
@@ -226,17 +226,17 @@ pub fn describe(model: &Model, report: &Report) -> Value {
                     j[key] = json!(v);
                 }
             }
-            if let JointType::Prismatic { axis } = model.joint_type[i] {
+            if let JointType::Prismatic { axis } = model.joint_types()[i] {
                 j["axis"] = json!(axis);
             }
             j
         })
         .collect();
-    let bodies: Vec<Value> = (1..model.nb)
+    let bodies: Vec<Value> = (1..model.nb())
         .map(|i| {
-            let ine = &model.inertia[i];
+            let ine = &model.inertias()[i];
             json!({
-                "name": model.body_names[i],
+                "name": model.body_names()[i],
                 "mass": ine.m,
                 "com": ine.com(),
                 "inertia": ine.i_com(),
@@ -261,7 +261,7 @@ pub fn describe(model: &Model, report: &Report) -> Value {
         .links
         .iter()
         .map(|l| {
-            json!({"name": l.name, "body": model.body_names[l.body], "mass": l.mass, "com": l.com,
+            json!({"name": l.name, "body": model.body_names()[l.body], "mass": l.mass, "com": l.com,
                    "inertia": l.i_com, "inertia_source": l.inertia_source, "pose": l.pose_world})
         })
         .collect();
@@ -303,7 +303,7 @@ pub fn describe(model: &Model, report: &Report) -> Value {
         "total_mass": model.total_mass(),
         "joints": joints,
         "bodies": bodies,
-        "frames": model.frames.iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
+        "frames": model.frames().iter().map(|f| f.name.clone()).collect::<Vec<_>>(),
         "urdf_joints": urdf_joints,
         "links": links,
         "shapes": shapes,
@@ -353,15 +353,15 @@ pub fn text(model: &Model, report: &Report) -> String {
         model.total_mass()
     );
     let _ = writeln!(s, "\n  q  {:<24} {:<21} {:<40} limits", "joint", "type", "parent -> body");
-    for i in 1..model.nb {
-        let l = &model.limits[i];
+    for i in 1..model.nb() {
+        let l = &model.limits()[i];
         let _ = writeln!(
             s,
             "{:>3}  {:<24} {:<21} {:<40} {} effort {} velocity {}",
             i - 1,
-            model.joint_names[i],
-            joint_type_name(&model.joint_type[i]),
-            format!("{} -> {}", model.body_names[model.parent[i]], model.body_names[i]),
+            model.joint_names()[i],
+            joint_type_name(&model.joint_types()[i]),
+            format!("{} -> {}", model.body_names()[model.parents()[i]], model.body_names()[i]),
             fmt_limit(l.lower, l.upper),
             fmt_bound(l.effort),
             fmt_bound(l.velocity)
@@ -371,13 +371,13 @@ pub fn text(model: &Model, report: &Report) -> String {
         s,
         "\n  body                       mass [kg]   com [m] (body frame)      inertia about com [kg m^2]"
     );
-    for i in 1..model.nb {
-        let ine = &model.inertia[i];
+    for i in 1..model.nb() {
+        let ine = &model.inertias()[i];
         let c = ine.com();
         let _ = writeln!(
             s,
             "  {:<24} {:>10.6}   ({:>9.5}, {:>9.5})   {:>12.6e}",
-            model.body_names[i],
+            model.body_names()[i],
             ine.m,
             c[0],
             c[1],
@@ -447,7 +447,7 @@ pub fn stance_text(s: &Stance) -> String {
     );
     let _ = writeln!(out, "  q  {:<24} {:<21} {:<40} from", "joint", "type", "parent -> body");
     for (i, (name, ty, from)) in stance_joints(s).into_iter().enumerate() {
-        let edge = format!("{} -> {}", m.body_names[m.parent[i + 1]], m.body_names[i + 1]);
+        let edge = format!("{} -> {}", m.body_names()[m.parents()[i + 1]], m.body_names()[i + 1]);
         let _ = writeln!(out, "{i:>3}  {name:<24} {ty:<21} {edge:<40} {from}");
     }
     out

@@ -334,7 +334,7 @@ impl Diagnostics {
         }
         for (i, &e) in self.effort_exceeded.iter().enumerate() {
             if e {
-                v.push(format!("joint `{}`: torque exceeds its effort limit", model.joint_names[i + 1]));
+                v.push(format!("joint `{}`: torque exceeds its effort limit", model.joint_names()[i + 1]));
             }
         }
         v
@@ -613,7 +613,7 @@ impl Controller {
         };
         dg.effort_exceeded[0] = false;
         for i in 1..n {
-            dg.effort_exceeded[i] = out.tau[i].abs() > sys.user.limits[i + 1].effort;
+            dg.effort_exceeded[i] = out.tau[i].abs() > sys.user.limits()[i + 1].effort;
         }
         Ok(&self.out)
     }

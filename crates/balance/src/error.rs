@@ -68,15 +68,6 @@ pub enum Error {
         /// The support joint.
         joint: String,
     },
-    /// The robot has no mass (or a non-finite one): m appears in the denominators of eqs. 16
-    /// and 23, and there is nothing to balance.
-    #[error("the robot standing on support joint `{joint}` has total mass {mass}: nothing to balance")]
-    NoMass {
-        /// The support joint.
-        joint: String,
-        /// The sum of the bodies' masses.
-        mass: Real,
-    },
     /// Gravity is not along -y: the paper's eqs. 2, 17 and 18 hold only in that frame.
     #[error("gravity {gravity:?} is not along -y (eqs. 2, 17, 18 need g = [0, -g] with g > 0)")]
     GravityNotVertical {

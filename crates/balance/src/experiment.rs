@@ -52,7 +52,7 @@ use crate::plant::Plant;
 use crate::system::BalanceSystem;
 use nalgebra::DMatrix;
 use planar_multibody::geometry::{self, Ground, RobotGeometry};
-use planar_multibody::{Data, Force, LimitKind, LimitMode, LimitStops, Model, Real};
+use planar_multibody::{Data, Force, Inertia, LimitKind, LimitMode, LimitStops, Model, ModelBuilder, Real};
 
 /// When the controller runs.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
@@ -478,10 +478,10 @@ pub fn balance_support_angle(model: &Model, support: usize, q: &mut [Real]) -> R
         return Err(invalid(format!("q needs {} entries", model.nv())));
     }
     let body = support + 1;
-    if model.parent[body] != 0 || !model.joint_type[body].is_revolute() {
+    if model.parents()[body] != 0 || !model.joint_types()[body].is_revolute() {
         return Err(invalid(format!(
             "the support joint `{}` must be a revolute joint on the base",
-            model.joint_names[body]
+            model.joint_names()[body]
         )));
     }
     let mut data = Data::new(model);
@@ -526,24 +526,16 @@ pub fn perturbed_model(model: &Model, error: &ModelError) -> Result<Model> {
             reason: "scale factors must be positive and finite".into(),
         });
     }
-    let mut m = model.clone();
-    for i in 1..m.nb {
+    let mut b = ModelBuilder::from_model(model);
+    for i in 1..model.nb() {
         let s = if ms.len() == 1 { ms[0] } else { ms[i - 1] };
-        let inertia = &mut m.inertia[i];
-        inertia.m *= s;
-        inertia.h = [inertia.h[0] * s * ls, inertia.h[1] * s * ls];
-        inertia.i_o *= s * ls * ls;
-        m.x_tree[i].r = [m.x_tree[i].r[0] * ls, m.x_tree[i].r[1] * ls];
+        let inertia = model.inertia(i);
+        let scaled =
+            Inertia { m: inertia.m * s, h: [inertia.h[0] * s, inertia.h[1] * s], i_o: inertia.i_o * s };
+        b.set_inertia(&model.body_names()[i], scaled)?;
     }
-    for f in &mut m.frames {
-        f.frame_x_body.r = [f.frame_x_body.r[0] * ls, f.frame_x_body.r[1] * ls];
-    }
-    for lj in &mut m.loop_joints {
-        for x in [&mut lj.frame_a, &mut lj.frame_b] {
-            x.r = [x.r[0] * ls, x.r[1] * ls];
-        }
-    }
-    Ok(m)
+    b.scale_lengths(ls)?;
+    Ok(b.build()?)
 }
 
 /// Indices of the fixed trace columns.
@@ -833,7 +825,7 @@ impl Experiment {
                 }
                 l.clone()
             }
-            None => act.iter().map(|&i| model.limits[i + 1].effort).collect(),
+            None => act.iter().map(|&i| model.limits()[i + 1].effort).collect(),
         };
         if let Some(mu) = spec.falls.friction
             && (mu.is_nan() || mu < 0.0)
@@ -1274,7 +1266,7 @@ impl Experiment {
             self.in_contact[e.joint] = true;
             self.contact_count += 1;
             if self.contacts.len() < MAX_LIMIT_CONTACTS {
-                let lim = &model.limits[e.joint + 1];
+                let lim = &model.limits()[e.joint + 1];
                 let value = match e.kind {
                     LimitKind::Lower => lim.lower,
                     LimitKind::Upper => lim.upper,

@@ -318,9 +318,9 @@ impl BalanceSystem {
         gk.y3_y3dot = s;
 
         // 5. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
-        let nb = aug.nb;
+        let nb = aug.nb();
         for k in 1..nb {
-            let inertia = &aug.inertia[k];
+            let inertia = &aug.inertias()[k];
             if inertia.m > 0.0 {
                 let c_local = inertia.com();
                 let c_w = data.x_world[k].inv_apply_point(c_local);
@@ -333,7 +333,7 @@ impl BalanceSystem {
             }
         }
         for k in (2..nb).rev() {
-            let p = aug.parent[k];
+            let p = aug.parents()[k];
             let (dh, di) = (self.dh[k], self.di[k]);
             self.dh[p][0] += dh[0];
             self.dh[p][1] += dh[1];
@@ -409,7 +409,7 @@ impl BalanceSystem {
         let support_free = lp.ld.y_idx.first() == Some(&0) && (1..n).all(|i| gl[(i, 0)].abs() < 1e-4);
         if dof != na + 1 {
             return Err(Error::BadIndependent {
-                names: lp.za_idx.iter().map(|&i| self.user.joint_names[i + 1].clone()).collect(),
+                names: lp.za_idx.iter().map(|&i| self.user.joint_names()[i + 1].clone()).collect(),
                 reason: format!(
                     "the mechanism has {dof} degrees of freedom at this state: {} independent actuated \
                      joints besides the support are needed, {na} are named",

@@ -210,7 +210,7 @@ impl Plant {
 /// joint's origin on B. A fixed-base side (body 0) receives nothing.
 fn closure_forces(model: &Model, ld: &LoopData, f_ext: &mut [Force]) {
     f_ext.iter_mut().for_each(|f| *f = Force::ZERO);
-    for (l, lj) in model.loop_joints.iter().enumerate() {
+    for (l, lj) in model.loop_joints().iter().enumerate() {
         let f = ld.loop_forces[l];
         let p = ld.frame_b_world[l].r;
         let about_origin = Force::new(f.n + p[0] * f.fy - p[1] * f.fx, f.fx, f.fy);
@@ -274,8 +274,8 @@ mod tests {
         };
         let second = |h: Real, k: usize| (c_at(h)[k] - 2.0 * c_at(0.0)[k] + c_at(-h)[k]) / (h * h);
         let h = 1e-3;
-        let m: Real = model.inertia.iter().map(|i| i.m).sum();
-        let g = model.gravity;
+        let m: Real = model.inertias().iter().map(|i| i.m).sum();
+        let g = model.gravity();
         for k in 0..2 {
             let c_ddot = (4.0 * second(0.5 * h, k) - second(h, k)) / 3.0;
             let force = [f.fx, f.fy][k];

@@ -23,7 +23,7 @@ use crate::gains::{PlantGains, Tolerances};
 use crate::mapping::Mapping;
 use nalgebra::DMatrix;
 use planar_multibody::loops::{Independent, LoopData};
-use planar_multibody::{Data, Inertia, JointLimits, JointType, Model, Real, Transform};
+use planar_multibody::{Data, JointSpec, JointType, Model, ModelBuilder, Real};
 
 /// Name of the fictitious prismatic joint 0 (and its massless body) in the augmented model.
 pub const JOINT0: &str = "balance_x0";
@@ -86,20 +86,20 @@ impl BalanceSystem {
     /// (n_a x n_a, n_a = the number of joints besides the support).
     pub fn new(model: &Model, support: &str, mapping: Mapping) -> Result<Self> {
         let sb = model.joint_body(support)?;
-        let s = model.joint_type[sb].s();
+        let s = model.joint_types()[sb].s();
         if s.vx != 0.0 || s.vy != 0.0 || s.w.abs() != 1.0 {
             return Err(Error::SupportNotRevolute { joint: support.to_string() });
         }
-        if model.parent[sb] != 0 {
+        if model.parents()[sb] != 0 {
             return Err(Error::SupportNotOnBase {
                 joint: support.to_string(),
-                parent: model.body_names[model.parent[sb]].clone(),
+                parent: model.body_names()[model.parents()[sb]].clone(),
             });
         }
-        if let Some(b) = (1..model.nb).find(|&b| !model.is_ancestor(sb, b)) {
+        if let Some(b) = (1..model.nb()).find(|&b| !model.is_ancestor(sb, b)) {
             return Err(Error::SupportNotAncestor {
                 joint: support.to_string(),
-                body: model.body_names[b].clone(),
+                body: model.body_names()[b].clone(),
             });
         }
         // an ancestor of every body with parent[i] < i is body 1
@@ -111,26 +111,22 @@ impl BalanceSystem {
         if n < 2 {
             return Err(Error::NoActuatedJoints { joint: support.to_string() });
         }
-        let mass: Real = model.inertia.iter().skip(1).map(|i| i.m).sum();
-        if !(mass.is_finite() && mass > 0.0) {
-            return Err(Error::NoMass { joint: support.to_string(), mass });
-        }
-        let [gx, gy] = model.gravity;
+        let [gx, gy] = model.gravity();
         if gy.is_nan() || gy >= 0.0 || gx.is_nan() || gx.abs() > 1e-12 * gy.abs() {
-            return Err(Error::GravityNotVertical { gravity: model.gravity });
+            return Err(Error::GravityNotVertical { gravity: model.gravity() });
         }
         Self::build(model, support, mapping, n - 1)
     }
 
     fn build(model: &Model, support: &str, mapping: Mapping, na: usize) -> Result<Self> {
         let n = model.nv();
-        let [_, gy] = model.gravity;
+        let [_, gy] = model.gravity();
         if mapping.n() != na {
             return Err(Error::MappingSize { expected: na, rows: mapping.n(), cols: mapping.n() });
         }
-        let support_sign = model.joint_type[1].s().w;
-        let aug = augment(model);
-        let nb = aug.nb;
+        let support_sign = model.joint_types()[1].s().w;
+        let aug = augment(model, support)?;
+        let nb = aug.nb();
         let mut p_mat = DMatrix::zeros(n - 1, na);
         if n - 1 == na {
             p_mat.fill_with_identity();
@@ -177,19 +173,17 @@ impl BalanceSystem {
             return Ok(sys);
         }
         // the checks of `new`, on the tree
-        let mut tree = model.clone();
-        tree.loop_joints.clear();
-        tree.couplings.clear();
+        let tree = model.spanning_tree();
         let na = independent.len();
         Self::new(&tree, support, Mapping::identity(model.nv() - 1)?)?;
-        for lj in &model.loop_joints {
+        for lj in model.loop_joints() {
             if lj.body_a == 0 || lj.body_b == 0 {
                 return Err(Error::SupportInLoop { joint: support.to_string(), constraint: lj.name.clone() });
             }
         }
-        for c in &model.couplings {
+        for c in model.couplings() {
             if c.joint == 0 || c.source == 0 {
-                let name = format!("coupling of `{}`", model.joint_names[c.joint + 1]);
+                let name = format!("coupling of `{}`", model.joint_names()[c.joint + 1]);
                 return Err(Error::SupportInLoop { joint: support.to_string(), constraint: name });
             }
         }
@@ -346,50 +340,13 @@ impl BalanceSystem {
     }
 }
 
-/// The augmented model of eq. 7: a massless carriage on a prismatic x joint at the world origin,
-/// then the user's bodies shifted by one. Built from a clone of the user's model so that every
-/// other field it carries stays as it is; the support joint becomes a counter-clockwise revolute
-/// joint (the paper's `s_1 = [1, 0, 0]` of eq. 17), its variable scaled by `support_sign`.
-fn augment(m: &Model) -> Model {
-    fn shift<T>(v: &mut Vec<T>, first: T) {
-        v.insert(1, first);
-    }
-    let nb = m.nb + 1;
-    let mut a = m.clone();
-    a.nb = nb;
-    a.parent = vec![0, 0];
-    a.parent.extend(m.parent.iter().skip(1).map(|&p| p + 1));
-    shift(&mut a.joint_type, JointType::Prismatic { axis: [1.0, 0.0] });
-    a.joint_type[2] = JointType::Revolute;
-    shift(&mut a.x_tree, Transform::IDENTITY);
-    shift(&mut a.inertia, Inertia::ZERO);
-    shift(&mut a.body_names, JOINT0.to_string());
-    shift(&mut a.joint_names, JOINT0.to_string());
-    shift(&mut a.limits, JointLimits::default());
-    shift(&mut a.damping, 0.0);
-    shift(&mut a.friction, 0.0);
-    shift(&mut a.armature, 0.0);
-    for f in a.frames.iter_mut() {
-        if f.body != 0 {
-            f.body += 1;
-        }
-    }
-    for lj in a.loop_joints.iter_mut() {
-        for b in [&mut lj.body_a, &mut lj.body_b] {
-            if *b != 0 {
-                *b += 1;
-            }
-        }
-    }
-    for c in a.couplings.iter_mut() {
-        c.joint += 1;
-        c.source += 1;
-    }
-    a.children = vec![Vec::new(); nb];
-    debug_assert!(a.joint_type.len() == nb && a.armature.len() == nb);
-    for i in 1..nb {
-        let p = a.parent[i];
-        a.children[p].push(i);
-    }
-    a
+/// The augmented model of eq. 7: a massless carriage on a prismatic x joint at the world origin
+/// under the user's whole robot ([`ModelBuilder::insert_base_joint`]); the support joint becomes
+/// a counter-clockwise revolute joint (the paper's `s_1 = [1, 0, 0]` of eq. 17), its variable
+/// scaled by `support_sign`.
+fn augment(m: &Model, support: &str) -> Result<Model> {
+    let mut b = ModelBuilder::from_model(m);
+    b.insert_base_joint(JOINT0, JointSpec::prismatic(JOINT0, [1.0, 0.0]))?;
+    b.set_joint_type(support, JointType::Revolute)?;
+    Ok(b.build()?)
 }

@@ -49,8 +49,8 @@ fn pole_placement_puts_the_eigenvalues_where_asked() {
 fn com_acceleration(model: &Model, data: &mut Data, q: &[Real], qd: &[Real], qdd: &[Real]) -> [Real; 2] {
     forward_kinematics_acc(model, data, q, qd, qdd).unwrap();
     let (mut m, mut f) = (0.0, [0.0; 2]);
-    for k in 1..model.nb {
-        let i = model.inertia[k];
+    for k in 1..model.nb() {
+        let i = model.inertias()[k];
         let c = i.com();
         let (a, v) = (data.a[k], data.v[k]);
         // classical acceleration of the body point c, in body coordinates

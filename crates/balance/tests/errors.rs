@@ -48,13 +48,6 @@ fn support_joint_errors() {
     b.add_body("l1", "world", JointSpec::revolute("q1"), Inertia::point_mass(1.0, [0.0, 0.3])).unwrap();
     let m = b.build().unwrap();
     assert!(matches!(BalanceSystem::with_identity(&m, "q1"), Err(Error::NoActuatedJoints { .. })));
-    // no mass (the builder refuses a massless subtree; a model edited afterwards can have one)
-    let mut m = pendulum_pair().build().unwrap();
-    m.inertia.iter_mut().for_each(|i| *i = Inertia::ZERO);
-    assert!(matches!(
-        BalanceSystem::with_identity(&m, "q1"),
-        Err(Error::NoMass { joint, mass }) if joint == "q1" && mass == 0.0
-    ));
     // gravity not along -y
     let mut b = pendulum_pair();
     b.gravity([1.0, -9.81]);

@@ -16,7 +16,7 @@ const CASES: usize = 60;
 fn inertia_about_support(model: &planar_multibody::Model, q: &[Real]) -> (Real, [Real; 2], Real) {
     let mut data = Data::new(model);
     let total = system_inertia_world(model, &mut data, q).unwrap();
-    let p = model.x_tree[1].r;
+    let p = model.x_tree()[1].r;
     let i_p =
         total.i_o - 2.0 * (p[0] * total.h[0] + p[1] * total.h[1]) + total.m * (p[0] * p[0] + p[1] * p[1]);
     let c = center_of_mass(model, &mut data, q).unwrap();
@@ -95,7 +95,7 @@ fn momenta_and_their_derivatives() {
         let pg = sys.update(&q, &qd).unwrap().clone();
         let mut data = Data::new(&model);
         let h = momentum(&model, &mut data, &q, &qd).unwrap();
-        let p = model.x_tree[1].r;
+        let p = model.x_tree()[1].r;
         // eqs. 5, 35: L = p1 is the angular momentum about the support (the appendix)
         assert!(close(pg.l, h.moment_about(p), 1e-12), "L {} vs {}", pg.l, h.moment_about(p));
         // eq. 8: p0 = m c_x dot, L ddot = -g p0; eq. 2: L dot = -m g c_x
@@ -135,7 +135,7 @@ fn velocity_gain_is_the_impulse_response_of_the_com() {
         let zero = vec![0.0; n];
         let gv = sys.update(&q, &zero).unwrap().gv;
         let mut data = Data::new(&model);
-        let p = model.x_tree[1].r;
+        let p = model.x_tree()[1].r;
         let velocity = |qd1: Real| {
             let mut qd = vec![qd1];
             qd.extend(g.column(0).iter());
@@ -272,7 +272,7 @@ fn worst_identity_errors() {
         worst[2] = worst[2].max(rel(pg.gv, -pg.d / (m * i_p)));
         worst[4] = worst[4].max(rel(pg.y2, -1.0 / (m * grav * pg.gv)));
         worst[5] = worst[5].max(rel(pg.y1, c[1] / (i_p * pg.gv)));
-        let l = momentum(&model, &mut Data::new(&model), &q, &qd).unwrap().moment_about(model.x_tree[1].r);
+        let l = momentum(&model, &mut Data::new(&model), &q, &qd).unwrap().moment_about(model.x_tree()[1].r);
         worst[6] = worst[6].max(rel(pg.l, l));
         for a in 0..n - 1 {
             let mut single =

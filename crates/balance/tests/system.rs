@@ -24,7 +24,9 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
         let mut model = random_robot(&mut rng, n, true);
         let sign = if case % 3 == 2 {
             // a clockwise support (a URDF axis pointing into the page)
-            model.joint_type[1] = JointType::RevoluteCw;
+            let mut b = ModelBuilder::from_model(&model);
+            b.set_joint_type(&model.joint_names()[1], JointType::RevoluteCw).unwrap();
+            model = b.build().unwrap();
             -1.0
         } else {
             1.0
@@ -38,15 +40,15 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
         assert_eq!(format!("{model:?}"), before);
         assert_eq!(format!("{:?}", sys.model()), before);
         let aug = sys.augmented_model();
-        assert_eq!(aug.nb, model.nb + 1);
-        assert_eq!(aug.parent[1], 0);
-        assert_eq!(aug.joint_type[1], JointType::Prismatic { axis: [1.0, 0.0] });
-        assert_eq!(aug.inertia[1], Inertia::ZERO);
-        assert_eq!(aug.parent[2], 1);
-        assert_eq!(aug.joint_type[2], JointType::Revolute);
-        for b in 3..aug.nb {
-            assert_eq!(aug.parent[b], model.parent[b - 1] + 1);
-            assert_eq!(aug.joint_type[b], model.joint_type[b - 1]);
+        assert_eq!(aug.nb(), model.nb() + 1);
+        assert_eq!(aug.parents()[1], 0);
+        assert_eq!(aug.joint_types()[1], JointType::Prismatic { axis: [1.0, 0.0] });
+        assert_eq!(aug.inertias()[1], Inertia::ZERO);
+        assert_eq!(aug.parents()[2], 1);
+        assert_eq!(aug.joint_types()[2], JointType::Revolute);
+        for b in 3..aug.nb() {
+            assert_eq!(aug.parents()[b], model.parents()[b - 1] + 1);
+            assert_eq!(aug.joint_types()[b], model.joint_types()[b - 1]);
         }
         // the same H below joint 0
         let mut qa = vec![0.0];
@@ -75,7 +77,7 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
             assert!(close(h_aug[(0, j + 1)], s(j) * px, 1e-12), "H0{} {} vs {px}", j + 1, h_aug[(0, j + 1)]);
         }
         // the plant quantities do not depend on the support's sense: L, c and Tc are physical
-        let l = momentum(&model, &mut data, &q, &qd).unwrap().moment_about(model.x_tree[1].r);
+        let l = momentum(&model, &mut data, &q, &qd).unwrap().moment_about(model.x_tree()[1].r);
         assert!(close(sys.gains().l, l, 1e-12), "L {} vs {l}", sys.gains().l);
     }
 }
@@ -149,7 +151,7 @@ fn rerooted_robot_has_the_physical_plant_quantities() {
         let mut d_old = Data::new(&old);
         // the old robot's contact point is at rest at the support
         let foot = old.frame_id("foot").unwrap();
-        let (fb, f_x_b) = (old.frames[foot].body, old.frames[foot].frame_x_body);
+        let (fb, f_x_b) = (old.frames()[foot].body, old.frames()[foot].frame_x_body);
         forward_kinematics_vel(&old, &mut d_old, &q_old, &qd_old).unwrap();
         let c_body = f_x_b.inv_apply_point(contact);
         let cw = body_point_world(&d_old, fb, c_body);

@@ -450,6 +450,189 @@ impl ModelBuilder {
         Ok(self.model.couplings.len() - 1)
     }
 
+    /// A builder holding `model`, to change it and build it again (validated again): every body
+    /// and every frame is a link that new bodies, frames and loop joints may attach to.
+    pub fn from_model(model: &Model) -> Self {
+        let mut b = ModelBuilder {
+            model: model.clone(),
+            links: Vec::with_capacity(model.nb + model.frames.len()),
+            link_index: HashMap::with_capacity(model.nb + model.frames.len()),
+            joint_index: HashMap::with_capacity(model.nb),
+            frame_names: HashSet::with_capacity(model.frames.len()),
+            loop_index: HashMap::with_capacity(model.loop_joints.len()),
+            coupled: model.couplings.iter().map(|c| c.joint).collect(),
+        };
+        for i in 0..model.nb {
+            b.push_link(&model.body_names[i], i, Transform::IDENTITY);
+            if i > 0 {
+                b.joint_index.insert(model.joint_names[i].clone(), i - 1);
+            }
+        }
+        for f in &model.frames {
+            b.frame_names.insert(f.name.clone());
+            if !b.link_index.contains_key(&f.name) {
+                b.push_link(&f.name, f.body, f.frame_x_body);
+            }
+        }
+        for (k, l) in model.loop_joints.iter().enumerate() {
+            b.loop_index.insert(l.name.clone(), k);
+        }
+        b
+    }
+
+    /// The body of a moving joint named `joint`.
+    fn joint_body(&self, joint: &str) -> Result<usize> {
+        self.joint_index
+            .get(joint)
+            .map(|&k| k + 1)
+            .ok_or_else(|| Error::UnknownName { kind: "joint", name: joint.to_string() })
+    }
+
+    /// The body of a moving (not welded) link named `body`.
+    fn moving_body(&self, body: &str) -> Result<usize> {
+        match self.link(body) {
+            Some(l) if l.body != 0 && self.model.body_names[l.body] == body => Ok(l.body),
+            _ => Err(Error::UnknownName { kind: "body", name: body.to_string() }),
+        }
+    }
+
+    /// Replaces the limits of joint `joint` (checked as [`ModelBuilder::add_body`] checks them).
+    pub fn set_joint_limits(&mut self, joint: &str, limits: JointLimits) -> Result<&mut Self> {
+        let i = self.joint_body(joint)?;
+        let mut spec = JointSpec::with(joint, Some(self.model.joint_type[i]));
+        spec.limits = limits;
+        check_joint(&mut spec)?;
+        self.model.limits[i] = limits;
+        Ok(self)
+    }
+
+    /// Changes the limits of joint `joint` by `f` (checked as [`ModelBuilder::set_joint_limits`]
+    /// checks them).
+    pub fn update_joint_limits(
+        &mut self,
+        joint: &str,
+        f: impl FnOnce(&mut JointLimits),
+    ) -> Result<&mut Self> {
+        let i = self.joint_body(joint)?;
+        let mut limits = self.model.limits[i];
+        f(&mut limits);
+        self.set_joint_limits(joint, limits)
+    }
+
+    /// Replaces the type of joint `joint` (a revolute joint's sense, say; a prismatic axis is
+    /// normalised).
+    pub fn set_joint_type(&mut self, joint: &str, kind: JointType) -> Result<&mut Self> {
+        let i = self.joint_body(joint)?;
+        let mut spec = JointSpec::with(joint, Some(kind));
+        check_joint(&mut spec)?;
+        self.model.joint_type[i] = spec.kind.expect("a moving joint");
+        Ok(self)
+    }
+
+    /// Replaces the inertia of the moving body `body` (in its own coordinates; the links welded
+    /// to it keep theirs in it only through this value, so give the whole body's).
+    pub fn set_inertia(&mut self, body: &str, inertia: Inertia) -> Result<&mut Self> {
+        let i = self.moving_body(body)?;
+        check_inertia(body, &inertia)?;
+        self.model.inertia[i] = inertia;
+        Ok(self)
+    }
+
+    /// Scales every length by `factor` (a positive, finite number): joint placements, frames,
+    /// loop-joint frames, and the bodies' inertias (first moments by `factor`, rotational
+    /// inertias by `factor^2`), as a uniformly larger or smaller robot of the same masses.
+    pub fn scale_lengths(&mut self, factor: Real) -> Result<&mut Self> {
+        if !(factor.is_finite() && factor > 0.0) {
+            return Err(Error::NonFinite { what: "length scale", location: format!("factor {factor}") });
+        }
+        let m = &mut self.model;
+        for x in m.x_tree.iter_mut() {
+            x.r = [x.r[0] * factor, x.r[1] * factor];
+        }
+        for i in m.inertia.iter_mut() {
+            *i = Inertia { m: i.m, h: [i.h[0] * factor, i.h[1] * factor], i_o: i.i_o * factor * factor };
+        }
+        for f in m.frames.iter_mut() {
+            f.frame_x_body.r = [f.frame_x_body.r[0] * factor, f.frame_x_body.r[1] * factor];
+        }
+        for lj in m.loop_joints.iter_mut() {
+            for x in [&mut lj.frame_a, &mut lj.frame_b] {
+                x.r = [x.r[0] * factor, x.r[1] * factor];
+            }
+        }
+        for l in self.links.iter_mut() {
+            l.link_x_body.r = [l.link_x_body.r[0] * factor, l.link_x_body.r[1] * factor];
+        }
+        Ok(self)
+    }
+
+    /// Puts a new massless body `body` on joint `joint` between the fixed base and everything
+    /// that hung on it (a carriage under the whole robot): it becomes body 1 and joint 1 (q
+    /// index 0), and every other body and joint moves one index up. The joint's placement is
+    /// its origin on the base; the bodies on the base keep their placements, now on the new
+    /// body.
+    pub fn insert_base_joint(&mut self, body: &str, joint: JointSpec) -> Result<&mut Self> {
+        if self.link(body).is_some() {
+            return Err(Error::DuplicateName { kind: "body", name: body.to_string() });
+        }
+        if self.joint_index.contains_key(&joint.name) {
+            return Err(Error::DuplicateName { kind: "joint", name: joint.name.clone() });
+        }
+        let mut joint = joint;
+        check_joint(&mut joint)?;
+        let Some(kind) = joint.kind else {
+            return Err(Error::InvalidJoint {
+                joint: joint.name.clone(),
+                reason: "a base joint must move (revolute or prismatic)".into(),
+            });
+        };
+        let m = &mut self.model;
+        m.nb += 1;
+        let mut parent = vec![0, 0];
+        parent.extend(m.parent.iter().skip(1).map(|&p| p + 1));
+        m.parent = parent;
+        m.joint_type.insert(1, kind);
+        m.x_tree.insert(1, joint.origin);
+        m.inertia.insert(1, Inertia::ZERO);
+        m.body_names.insert(1, body.to_string());
+        m.joint_names.insert(1, joint.name.clone());
+        m.limits.insert(1, joint.limits);
+        m.damping.insert(1, joint.damping);
+        m.friction.insert(1, joint.friction);
+        m.armature.insert(1, joint.armature);
+        let up = |b: &mut usize| {
+            if *b != 0 {
+                *b += 1;
+            }
+        };
+        for f in m.frames.iter_mut() {
+            up(&mut f.body);
+        }
+        for lj in m.loop_joints.iter_mut() {
+            up(&mut lj.body_a);
+            up(&mut lj.body_b);
+        }
+        for c in m.couplings.iter_mut() {
+            c.joint += 1;
+            c.source += 1;
+        }
+        m.children = vec![Vec::new(); m.nb];
+        for i in 1..m.nb {
+            let p = m.parent[i];
+            m.children[p].push(i);
+        }
+        for l in self.links.iter_mut() {
+            up(&mut l.body);
+        }
+        for k in self.joint_index.values_mut() {
+            *k += 1;
+        }
+        self.coupled = self.coupled.iter().map(|k| k + 1).collect();
+        self.joint_index.insert(joint.name.clone(), 0);
+        self.push_link(body, 1, Transform::IDENTITY);
+        Ok(self)
+    }
+
     /// Validates the whole tree and returns the immutable model. Cost: O(n).
     pub fn build(&self) -> Result<Model> {
         let mut m = self.model.clone();

@@ -409,9 +409,10 @@ enum Target<'a> {
 /// integration step, with the time of the new state:
 ///
 /// ```
-/// use planar_multibody::{Data, ExternalForces, LimitStops, aba, models};
-/// let mut model = models::double_pendulum();
-/// model.limits[2].upper = 0.2; // joint q2 (body 2) stops at 0.2 rad
+/// use planar_multibody::{Data, ExternalForces, LimitStops, ModelBuilder, aba, models};
+/// let mut b = ModelBuilder::from_model(&models::double_pendulum());
+/// b.update_joint_limits("q2", |l| l.upper = 0.2).unwrap(); // joint q2 stops at 0.2 rad
+/// let model = b.build().unwrap();
 /// let mut data = Data::new(&model);
 /// let mut stops = LimitStops::new(&model);
 /// let (mut q, mut qd) = (vec![0.1, 0.19], vec![0.0, 3.0]);

@@ -424,6 +424,14 @@ impl Model {
         self.loop_joints.iter().map(|l| l.kind.rows()).sum::<usize>() + self.couplings.len()
     }
 
+    /// The same tree without its loop joints and couplings: the spanning tree of RBDA chapter 8.
+    pub fn spanning_tree(&self) -> Model {
+        let mut m = self.clone();
+        m.loop_joints.clear();
+        m.couplings.clear();
+        m
+    }
+
     /// Whether the model has loop joints or couplings.
     pub fn has_loops(&self) -> bool {
         !self.loop_joints.is_empty() || !self.couplings.is_empty()

@@ -139,9 +139,9 @@ fn welded_links_merge_mass_and_keep_a_frame() {
     assert_eq!(m.nv(), 1);
     assert!((m.total_mass() - 3.0).abs() < 1e-15);
     let f = m.frame_id("w").unwrap();
-    assert_eq!(m.frames[f].body, 1);
+    assert_eq!(m.frames()[f].body, 1);
     // the merged centre of mass: (1 * (0, 0.5) + 2 * ((0, 1) + R(0.5) (0.1, 0))) / 3
-    let c = m.inertia[1].com();
+    let c = m.inertias()[1].com();
     let (s, co) = 0.5f64.sin_cos();
     let expect = [(2.0 * 0.1 * co) / 3.0, (0.5 + 2.0 * (1.0 + 0.1 * s)) / 3.0];
     assert!((c[0] - expect[0]).abs() < 1e-15 && (c[1] - expect[1]).abs() < 1e-15, "{c:?} {expect:?}");
@@ -165,7 +165,7 @@ fn prismatic_axis_non_finite_or_zero() {
     let mut b = base();
     b.add_body("x", "a", JointSpec::prismatic("jx", [3.0, -4.0]), point()).unwrap();
     let m = b.build().unwrap();
-    assert_eq!(m.joint_type[2], JointType::Prismatic { axis: [0.6, -0.8] });
+    assert_eq!(m.joint_types()[2], JointType::Prismatic { axis: [0.6, -0.8] });
 }
 
 /// NaN in any limit is non-finite; infinite limits mean "none" except where they leave no
@@ -203,7 +203,7 @@ fn joint_limits_nan_or_impossible() {
     b.add_body("x", "a", spec.effort_limit(3.0), point()).unwrap();
     let m = b.build().unwrap();
     assert_eq!(
-        m.limits[2],
+        m.limits()[2],
         JointLimits { lower: f64::NEG_INFINITY, upper: 2.0, velocity: f64::INFINITY, effort: 3.0 }
     );
 }
@@ -278,7 +278,7 @@ fn frame_errors() {
     b.add_frame("on_base", "world", Transform::translation([1.0, 0.0])).unwrap();
     b.add_frame("on_weld", "w", Transform::new(0.3, [0.0, 0.2])).unwrap();
     let m = b.build().unwrap();
-    let f = &m.frames[m.frame_id("on_weld").unwrap()];
+    let f = &m.frames()[m.frame_id("on_weld").unwrap()];
     assert_eq!(f.body, 1);
     assert!((f.frame_x_body.r[1] - 1.2).abs() < 1e-15 && (f.frame_x_body.angle() - 0.3).abs() < 1e-15);
 }
@@ -531,7 +531,7 @@ fn articulated_pivots_are_the_ltdl_pivots() {
     let mut d = Data::new(&m);
     let q = [0.4, -0.2, 1.1, 2.0];
     aba(&m, &mut d, &q, &[0.0; 4], &[0.0; 4], ExternalForces::None).unwrap();
-    let pivots: Vec<f64> = (1..m.nb).map(|i| 1.0 / d.d_inv[i]).collect();
+    let pivots: Vec<f64> = (1..m.nb()).map(|i| 1.0 / d.d_inv[i]).collect();
     let mut h = crba(&m, &mut d, &q).unwrap().clone();
     ltdl_factor(&m, &mut h).unwrap();
     for k in 0..4 {

@@ -330,8 +330,8 @@ fn triple_pendulum_is_the_papers() {
     forward_kinematics(&model, &mut data, &[0.0; 3]).unwrap();
     for k in 0..3 {
         let i = k + 1;
-        assert!((model.inertia[i].m - m[k]).abs() < 1e-15 && model.inertia[i].i_com().abs() < 1e-15);
-        let p = body_point_world(&data, i, model.inertia[i].com());
+        assert!((model.inertias()[i].m - m[k]).abs() < 1e-15 && model.inertias()[i].i_com().abs() < 1e-15);
+        let p = body_point_world(&data, i, model.inertias()[i].com());
         assert!(p[0].abs() < 1e-15 && (p[1] - y_mass[k]).abs() < 1e-15, "mass {k} at {p:?}");
         assert!((data.x_world[i].r[1] - y_joint[k]).abs() < 1e-15, "joint {k}");
     }

@@ -78,16 +78,16 @@ proptest! {
         let h = crba(&model, &mut data, &q).unwrap().clone();
         let p = &h * DVector::from_column_slice(&qd);
         forward_kinematics_vel(&model, &mut data, &q, &qd).unwrap();
-        for i in 1..model.nb {
+        for i in 1..model.nb() {
             let mut h_sub = Force::ZERO;
-            for k in i..model.nb {
+            for k in i..model.nb() {
                 if model.is_ancestor(i, k) {
-                    let hk = model.inertia[k].mul_motion(&data.v[k]);
+                    let hk = model.inertias()[k].mul_motion(&data.v[k]);
                     h_sub += data.x_world[k].inv_apply_force(&hk);
                 }
             }
-            let s_w = data.x_world[i].inv_apply_motion(&model.joint_type[i].s());
-            let pi = s_w.dot(&h_sub) + model.armature[i] * qd[i - 1];
+            let s_w = data.x_world[i].inv_apply_motion(&model.joint_types()[i].s());
+            let pi = s_w.dot(&h_sub) + model.armature()[i] * qd[i - 1];
             prop_assert!((pi - p[i - 1]).abs() < 1e-10 * (1.0 + p[i - 1].abs()), "{} vs {}", pi, p[i - 1]);
         }
     }
@@ -98,21 +98,21 @@ proptest! {
 fn with_prismatic_x_root(inner: &Model) -> Model {
     let mut b = ModelBuilder::new();
     b.add_body("slider", "world", JointSpec::prismatic("x", [1.0, 0.0]), Inertia::ZERO).unwrap();
-    for i in 1..inner.nb {
-        let parent = if inner.parent[i] == 0 {
+    for i in 1..inner.nb() {
+        let parent = if inner.parents()[i] == 0 {
             "slider".to_string()
         } else {
-            inner.body_names[inner.parent[i]].clone()
+            inner.body_names()[inner.parents()[i]].clone()
         };
-        let mut spec = match inner.joint_type[i] {
-            JointType::Revolute => JointSpec::revolute(&inner.joint_names[i]),
-            JointType::RevoluteCw => JointSpec::revolute_cw(&inner.joint_names[i]),
-            JointType::Prismatic { axis } => JointSpec::prismatic(&inner.joint_names[i], axis),
+        let mut spec = match inner.joint_types()[i] {
+            JointType::Revolute => JointSpec::revolute(&inner.joint_names()[i]),
+            JointType::RevoluteCw => JointSpec::revolute_cw(&inner.joint_names()[i]),
+            JointType::Prismatic { axis } => JointSpec::prismatic(&inner.joint_names()[i], axis),
         };
         // x_tree is joint_x_parent, which is what a JointSpec's origin holds
-        spec.origin = inner.x_tree[i];
-        spec.armature = inner.armature[i];
-        b.add_body(&inner.body_names[i], &parent, spec, inner.inertia[i]).unwrap();
+        spec.origin = inner.x_tree()[i];
+        spec.armature = inner.armature()[i];
+        b.add_body(&inner.body_names()[i], &parent, spec, inner.inertias()[i]).unwrap();
     }
     b.build().unwrap()
 }
@@ -151,14 +151,12 @@ proptest! {
 #[test]
 fn com_and_frame_kinematics_match_finite_differences() {
     for seed in 0..10u64 {
-        let mut model = random_tree(seed, 12);
-        let body = model.nb - 1;
-        model.frames.push(Frame {
-            name: "probe".into(),
-            body,
-            frame_x_body: Transform::new(0.3, [0.2, -0.1]),
-        });
-        let f = model.frames.len() - 1;
+        let tree = random_tree(seed, 12);
+        let body = tree.nb() - 1;
+        let mut b = ModelBuilder::from_model(&tree);
+        b.add_frame("probe", &tree.body_names()[body], Transform::new(0.3, [0.2, -0.1])).unwrap();
+        let model = b.build().unwrap();
+        let f = model.frame_id("probe").unwrap();
         let nv = model.nv();
         let mut rng = Rng(seed + 99);
         let q = rng.vec(nv, -2.0, 2.0);
@@ -207,8 +205,8 @@ fn momentum_and_energy_against_independent_sums() {
         let mut at = |k: f64| -> Vec<([f64; 2], f64)> {
             let qk: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + k * eps * b).collect();
             forward_kinematics(&model, &mut data, &qk).unwrap();
-            (1..model.nb)
-                .map(|i| (body_point_world(&data, i, model.inertia[i].com()), data.x_world[i].angle()))
+            (1..model.nb())
+                .map(|i| (body_point_world(&data, i, model.inertias()[i].com()), data.x_world[i].angle()))
                 .collect()
         };
         let (plus, zero, minus) = (at(1.0), at(0.0), at(-1.0));
@@ -216,8 +214,8 @@ fn momentum_and_energy_against_independent_sums() {
         let h = momentum(&model, &mut data, &q, &qd).unwrap();
         for p in [[0.0, 0.0], [0.3, -0.7], [-2.0, 1.5]] {
             let (mut lin, mut ang) = ([0.0f64; 2], 0.0);
-            for (k, i) in (1..model.nb).enumerate() {
-                let inertia = &model.inertia[i];
+            for (k, i) in (1..model.nb()).enumerate() {
+                let inertia = &model.inertias()[i];
                 let cd = [
                     (plus[k].0[0] - minus[k].0[0]) / (2.0 * eps),
                     (plus[k].0[1] - minus[k].0[1]) / (2.0 * eps),
@@ -275,7 +273,7 @@ fn accelerations_are_derivatives_of_velocities() {
         let (vp, vm) = (vel(eps), vel(-eps));
         let mut data = Data::new(&model);
         forward_kinematics_acc(&model, &mut data, &q, &qd, &qdd).unwrap();
-        for i in 1..model.nb {
+        for i in 1..model.nb() {
             let fd = (vp[i] - vm[i]) * (1.0 / (2.0 * eps));
             let err = (data.a[i] - fd).to_vector().amax();
             assert!(err < 1e-7 * (1.0 + fd.to_vector().amax()), "seed {seed} body {i}: {err:e}");
@@ -396,7 +394,7 @@ fn ltdl_has_no_fill_in_on_branched_trees() {
         }
         let rebuilt = l.transpose() * &d * &l;
         assert!((&rebuilt - &h).amax() < 1e-12 * (1.0 + h.amax()), "seed {seed}");
-        if model.parent.iter().skip(1).enumerate().any(|(k, &p)| p != k) {
+        if model.parents().iter().skip(1).enumerate().any(|(k, &p)| p != k) {
             assert!(zeros_kept > 0, "seed {seed}: a branched tree has structural zeros");
         }
     }
@@ -417,11 +415,11 @@ fn composite_inertias_are_kept_in_data() {
         let world = data.i_c_world.clone();
         let mut rows = DMatrix::zeros(1, nv);
         crba_rows(&model, &mut data, &q, &[0], &mut rows).unwrap();
-        for i in 1..model.nb {
+        for i in 1..model.nb() {
             let mut sum = Inertia::ZERO;
-            for k in i..model.nb {
+            for k in i..model.nb() {
                 if model.is_ancestor(i, k) {
-                    sum += model.inertia[k].transform_to_parent(&data.x_world[k]);
+                    sum += model.inertias()[k].transform_to_parent(&data.x_world[k]);
                 }
             }
             let body = data.i_c[i].transform_to_parent(&data.x_world[i]);

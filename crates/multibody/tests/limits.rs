@@ -4,6 +4,8 @@
 //! impulse released, velocity limits, the looped simulator with a stop on a four-bar, the
 //! `Ignore` mode bit for bit against a hand-written RK4, and bad inputs.
 
+mod common;
+
 use nalgebra::{DMatrix, DVector};
 use planar_multibody::loops::mechanisms::{FourBar, four_bar, four_bar_closed_form};
 use planar_multibody::loops::{
@@ -205,8 +207,8 @@ fn floating_chain_driven_into_its_stops_keeps_its_centre_of_mass_line() {
 fn triple_within_half_a_radian() -> Model {
     let mut model = models::triple_pendulum();
     for b in 1..=3 {
-        model.limits[b].lower = -0.5;
-        model.limits[b].upper = 0.5;
+        model = common::with_limits(&model, b, |l| l.lower = -0.5);
+        model = common::with_limits(&model, b, |l| l.upper = 0.5);
     }
     model
 }
@@ -322,7 +324,7 @@ fn velocity_limits_cap_the_speed() {
 #[test]
 fn velocity_limit_on_a_chain_matches_the_kkt_solution() {
     let mut model = models::triple_pendulum();
-    model.limits[2].velocity = 1.0;
+    model = common::with_limits(&model, 2, |l| l.velocity = 1.0);
     let mut data = Data::new(&model);
     let mut stops = LimitStops::new(&model);
     let mut q = vec![0.1, 0.2, -0.3];
@@ -380,9 +382,9 @@ fn ignore_reproduces_the_unlimited_trajectory_bit_for_bit() {
     let plain = models::triple_pendulum();
     let mut model = plain.clone();
     for b in 1..=3 {
-        model.limits[b].lower = -0.5;
-        model.limits[b].upper = 0.5;
-        model.limits[b].velocity = 1.0;
+        model = common::with_limits(&model, b, |l| l.lower = -0.5);
+        model = common::with_limits(&model, b, |l| l.upper = 0.5);
+        model = common::with_limits(&model, b, |l| l.velocity = 1.0);
     }
     let ctrl = |t: f64, q: &[f64], qd: &[f64], u: &mut [f64]| {
         for k in 0..3 {
@@ -436,7 +438,7 @@ fn ignore_reproduces_the_unlimited_trajectory_bit_for_bit() {
 fn looped_four_bar_respects_a_stop_on_the_rocker() {
     let p = FourBar::default();
     let mut model = four_bar(&p).unwrap();
-    model.gravity = [0.0, 0.0];
+    model = common::with_gravity(&model, [0.0, 0.0]);
     // mid-swing: the rocker moves at about half the crank's rate
     let q0 = four_bar_closed_form(&p, 2.0, true).unwrap();
     let rocker = model.joint_index("rocker").unwrap();
@@ -447,9 +449,9 @@ fn looped_four_bar_respects_a_stop_on_the_rocker() {
     let dir = qd0[rocker].signum();
     let stop = q0[rocker] + dir * 0.15;
     if dir > 0.0 {
-        model.limits[rocker + 1].upper = stop;
+        model = common::with_limits(&model, rocker + 1, |l| l.upper = stop);
     } else {
-        model.limits[rocker + 1].lower = stop;
+        model = common::with_limits(&model, rocker + 1, |l| l.lower = stop);
     }
     let trace =
         simulate_looped(&model, &q0, &qd0, 500, LoopSimOptions::default(), |_, _, _, _, _| {}).unwrap();
@@ -481,7 +483,7 @@ fn looped_stop_holds_the_motor_with_the_static_force() {
     let q0 = four_bar_closed_form(&p, 2.0, true).unwrap();
     let rocker = model.joint_index("rocker").unwrap();
     let stop = q0[rocker] + 0.1;
-    model.limits[rocker + 1].upper = stop;
+    model = common::with_limits(&model, rocker + 1, |l| l.upper = stop);
     let tau = 20.0;
     let dt = 1e-3;
     let opts = LoopSimOptions { dt, ..Default::default() };
@@ -517,9 +519,9 @@ fn inconsistent_looped_limits_are_an_error() {
     let mut model = four_bar(&p).unwrap();
     let q0 = four_bar_closed_form(&p, 2.0, true).unwrap().to_vec();
     let rocker = model.joint_index("rocker").unwrap();
-    model.limits[1].lower = q0[0];
-    model.limits[1].upper = q0[0];
-    model.limits[rocker + 1].upper = q0[rocker] - 0.01;
+    model = common::with_limits(&model, 1, |l| l.lower = q0[0]);
+    model = common::with_limits(&model, 1, |l| l.upper = q0[0]);
+    model = common::with_limits(&model, rocker + 1, |l| l.upper = q0[rocker] - 0.01);
     let mut ld = LoopData::new(&model);
     let (mut q, mut qd) = (q0.clone(), vec![0.0; 3]);
     let e = LimitStops::new(&model).apply_looped(&model, &mut ld, 0.0, &mut q, &mut qd).unwrap_err();
@@ -558,9 +560,9 @@ fn looped_impact_is_the_kkt_solution_with_h_and_k() {
     // the rocker exactly at a stop on the side it moves to
     let up = qd_in[rocker] > 0.0;
     if up {
-        model.limits[rocker + 1].upper = q[rocker];
+        model = common::with_limits(&model, rocker + 1, |l| l.upper = q[rocker]);
     } else {
-        model.limits[rocker + 1].lower = q[rocker];
+        model = common::with_limits(&model, rocker + 1, |l| l.lower = q[rocker]);
     }
     let mut data = Data::new(&model);
     let hm = crba(&model, &mut data, &q).unwrap().clone();
@@ -592,9 +594,9 @@ fn looped_impact_is_the_kkt_solution_with_h_and_k() {
         let mut model = model.clone();
         let upper = (qd_in[swing] > 0.0) == toward_before;
         if upper {
-            model.limits[swing + 1].upper = q[swing];
+            model = common::with_limits(&model, swing + 1, |l| l.upper = q[swing]);
         } else {
-            model.limits[swing + 1].lower = q[swing];
+            model = common::with_limits(&model, swing + 1, |l| l.lower = q[swing]);
         }
         let mut a2 = DMatrix::zeros(4, 4);
         a2.view_mut((0, 0), (3, 4)).copy_from(&a);
@@ -630,7 +632,7 @@ fn looped_position_correction_closes_the_loop_at_the_stop() {
     let rocker = model.joint_index("rocker").unwrap();
     let q_in = four_bar_closed_form(&p, 2.0, true).unwrap().to_vec();
     let stop = q_in[rocker] - 0.01;
-    model.limits[rocker + 1].upper = stop;
+    model = common::with_limits(&model, rocker + 1, |l| l.upper = stop);
     let crank = model.joint_index("crank").unwrap();
     for independent in
         [Independent::Auto, Independent::Joints(vec![crank]), Independent::Joints(vec![rocker])]
@@ -661,8 +663,8 @@ fn looped_ignore_is_bit_for_bit_the_unlimited_run() {
     let mut model = plain.clone();
     let rocker = model.joint_index("rocker").unwrap();
     let q0 = four_bar_closed_form(&p, 2.0, true).unwrap();
-    model.limits[rocker + 1].lower = q0[rocker] - 0.05;
-    model.limits[rocker + 1].upper = q0[rocker] + 0.05;
+    model = common::with_limits(&model, rocker + 1, |l| l.lower = q0[rocker] - 0.05);
+    model = common::with_limits(&model, rocker + 1, |l| l.upper = q0[rocker] + 0.05);
     let mut ld = LoopData::with_independent(&model, Independent::Joints(vec![0])).unwrap();
     let mut qd0 = vec![3.0, 0.0, 0.0];
     assemble_velocities(&model, &mut ld, &q0, &mut qd0).unwrap();
@@ -716,7 +718,7 @@ fn bad_inputs_give_typed_errors() {
         Error::OutsideLimits { joint: "j".into(), what: "position", value: -0.6, lower: -0.5, upper: 1.0 }
     );
     let mut fast = model.clone();
-    fast.limits[1].velocity = 2.0;
+    fast = common::with_limits(&fast, 1, |l| l.velocity = 2.0);
     let e = simulate(&fast, &[0.0], &[-3.0], 10, opts, |_, _, _, _| {}, None).unwrap_err();
     assert!(matches!(e, Error::OutsideLimits { what: "velocity", value: -3.0, .. }), "{e}");
     simulate(

@@ -317,7 +317,7 @@ fn prismatic_loop_motor_row_is_the_rate_of_the_joint_variable() {
         Inertia::new(0.3, [0.0, 0.0], 0.002),
     )
     .unwrap();
-    let sleeve = &model.loop_joints[0];
+    let sleeve = &model.loop_joints()[0];
     b.add_loop_joint("sleeve", sleeve.kind, "collar", sleeve.frame_a, "rod", sleeve.frame_b).unwrap();
     b.set_loop_joint_actuated("sleeve", true, f64::INFINITY).unwrap();
     let model = b.build().unwrap();

@@ -94,7 +94,7 @@ fn revolute_loop_joint_to_the_base_with_a_motor_equals_the_tree_four_bar() {
         }
         b.set_loop_joint_actuated("ground_pivot", true, f64::INFINITY).unwrap();
         let chain = b.build().unwrap();
-        let lj = &chain.loop_joints[0];
+        let lj = &chain.loop_joints()[0];
         assert_eq!(if base_is_a { lj.body_a } else { lj.body_b }, 0);
         assert_eq!(chain.constraint_rows(), 2);
         let sign = if base_is_a { 1.0 } else { -1.0 };
@@ -120,7 +120,7 @@ fn revolute_loop_joint_to_the_base_with_a_motor_equals_the_tree_four_bar() {
                 [h * (-t4.sin() * t4dd - t4.cos() * t4d * t4d), h * (t4.cos() * t4dd - t4.sin() * t4d * t4d)];
             let f_pin = ld_ref.loop_forces[0];
             let f_ground = ld.loop_forces[0];
-            let g = reference.gravity;
+            let g = reference.gravity();
             let expected = [m_c * a_com[0] + f_pin.fx - m_c * g[0], m_c * a_com[1] + f_pin.fy - m_c * g[1]];
             assert!((sign * f_ground.fx - expected[0]).abs() < 1e-9 * scale, "{f_ground:?} vs {expected:?}");
             assert!((sign * f_ground.fy - expected[1]).abs() < 1e-9 * scale);
@@ -207,7 +207,7 @@ fn weld_between_two_moving_bodies_equals_a_heavier_rocker() {
     )
     .unwrap();
     let chain = b.build().unwrap();
-    assert!(chain.loop_joints[0].body_a != 0 && chain.loop_joints[0].body_b != 0);
+    assert!(chain.loop_joints()[0].body_a != 0 && chain.loop_joints()[0].body_b != 0);
     let reference = reference_four_bar(&p, Some(post));
     for (t2, w) in [(0.2, 1.2), (1.7, -2.0), (-0.9, 0.6)] {
         let q = four_bar_closed_form(&p, t2, false).unwrap().to_vec();
@@ -277,7 +277,7 @@ fn prismatic_loop_joint_to_the_base_on_a_tilted_line_equals_a_tree_slider() {
         // the motor's 1.5 u, the pin force of the rod (minus the reference's wrist-pin force
         // on the rod) and gravity, all at the slider's origin except gravity at the com
         let (m_s, com) = (0.5, [0.04, -0.02]);
-        let g = reference.gravity;
+        let g = reference.gravity();
         let a_com = [a_ref[2] * u[0], a_ref[2] * u[1]];
         let f_w = ld_fd.loop_forces[0];
         let f_g_expected =

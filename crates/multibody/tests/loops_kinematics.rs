@@ -181,7 +181,7 @@ fn k_g_vanishes_and_g_satisfies_k() {
         let mut ld = LoopData::with_independent(&model, ind).unwrap();
         // a guess near the closed branch
         let mut q = match n {
-            3 if model.loop_joints[0].name == "loop" => {
+            3 if model.loop_joints()[0].name == "loop" => {
                 four_bar_closed_form(&FourBar::default(), 0.5, true).unwrap().to_vec()
             }
             3 => vec![0.5, -0.6, 1.0],

@@ -1,6 +1,8 @@
 //! A counting global allocator proves that the loop algorithms allocate nothing after
 //! `LoopData::new` (and the first partition), the looped simulator's limit stops included.
 
+mod common;
+
 use planar_multibody::loops::mechanisms::{
     FourBar, five_bar, four_bar, four_bar_closed_form, four_bar_ladder, four_bar_ladder_configuration,
 };
@@ -73,8 +75,8 @@ fn looped_limits_do_not_allocate_with_contacts() {
     let mut model = four_bar(&p).unwrap();
     let q0 = four_bar_closed_form(&p, 2.0, true).unwrap().to_vec();
     let rocker = model.joint_index("rocker").unwrap();
-    model.limits[rocker + 1].upper = q0[rocker] + 0.1;
-    model.limits[1].velocity = 4.0;
+    model = common::with_limits(&model, rocker + 1, |l| l.upper = q0[rocker] + 0.1);
+    model = common::with_limits(&model, 1, |l| l.velocity = 4.0);
     let mut ld = LoopData::with_independent(&model, Independent::Joints(vec![0])).unwrap();
     let mut qd0 = vec![3.0, 0.0, 0.0];
     assemble_velocities(&model, &mut ld, &q0, &mut qd0).unwrap();

@@ -1,6 +1,8 @@
 //! Simulating looped mechanisms: energy conservation of a passive four-bar over 10 s, the
 //! loop-closure residual over 10^5 steps, and what happens without projection.
 
+mod common;
+
 use planar_multibody::loops::mechanisms::{FourBar, five_bar, four_bar, four_bar_closed_form, slider_crank};
 use planar_multibody::loops::{
     AssemblyOptions, LoopData, LoopSimOptions, LoopSimulator, assemble, assemble_velocities,
@@ -102,7 +104,7 @@ fn simulate_looped_records_a_consistent_trace_and_saturates() {
     // the four-bar with the crank's torque limited to 0.5 N m
     let mut model = four_bar(&p).unwrap();
     let crank = model.joint_body("crank").unwrap();
-    model.limits[crank].effort = 0.5;
+    model = common::with_limits(&model, crank, |l| l.effort = 0.5);
     let q0 = four_bar_closed_form(&p, 0.5, true).unwrap();
     let control = |_: f64, _: &[f64], _: &[f64], tau: &mut [f64], _: &mut [f64]| tau[0] = 100.0;
     let opts = LoopSimOptions { record_every: 10, ..Default::default() };

@@ -64,7 +64,7 @@ fn prismatic_loop_joint_on_a_rotated_origin_guides_the_slider_on_a_tilted_line()
     let (m, report) = urdf::load(&text, &LoadOptions::default()).unwrap();
     assert_eq!(report.plane.name, "xz");
     assert_eq!((m.nv(), m.constraint_rows()), (3, 2));
-    assert!(matches!(m.loop_joints[0].kind, LoopJointType::Prismatic { .. }));
+    assert!(matches!(m.loop_joints()[0].kind, LoopJointType::Prismatic { .. }));
     let (r, l, p0) = (0.1, 0.3, [0.0, 0.05]);
     let u = [alpha.cos(), alpha.sin()];
     let mut ld = LoopData::with_independent(&m, Independent::Joints(vec![0])).unwrap();
@@ -116,7 +116,7 @@ fn fixed_loop_joint_welds_to_a_rotated_base_frame() {
     );
     let (m, report) = urdf::load(&text, &LoadOptions::default()).unwrap();
     assert_eq!(report.loop_joints[0].raw.name, "bolt");
-    assert_eq!(m.loop_joints[0].kind, LoopJointType::Weld);
+    assert_eq!(m.loop_joints()[0].kind, LoopJointType::Weld);
     assert_eq!((m.nv(), m.constraint_rows()), (4, 3));
     let p = FourBar { a: 0.3, b: 1.0, c: 0.8, d: 1.0, density: 1.0 };
     let mut ld = LoopData::with_independent(&m, Independent::Joints(vec![0])).unwrap();
@@ -157,8 +157,8 @@ fn revolute_loop_joint_axis_may_point_along_minus_n() {
     let q = [exact[0], exact[1], wrap(exact[2] + std::f64::consts::PI - exact[0] - exact[1])];
     for axis in ["0 -1 0", "0 1 0"] {
         let (m, _) = urdf::load(&chain(axis), &LoadOptions::default()).unwrap();
-        assert_eq!(m.loop_joints[0].kind, LoopJointType::Revolute);
-        assert_eq!(m.loop_joints[0].body_a, 0);
+        assert_eq!(m.loop_joints()[0].kind, LoopJointType::Revolute);
+        assert_eq!(m.loop_joints()[0].body_a, 0);
         let mut ld = LoopData::new(&m);
         let r = planar_multibody::loops::constraint_residual(&m, &mut ld, &q).unwrap();
         assert!(r < 1e-12, "axis {axis}: residual {r:e}");
@@ -220,10 +220,10 @@ fn a_loop_joint_from_a_file_is_passive_and_can_get_a_motor_on_the_builder() {
          <axis xyz=\"1 0 0\"/></loop_joint>",
     );
     let (m, _, mut b) = urdf::load_builder(&text, &LoadOptions::default()).unwrap();
-    assert!(!m.loop_joints[0].actuated);
+    assert!(!m.loop_joints()[0].actuated);
     b.set_loop_joint_actuated("guide", true, 50.0).unwrap();
     let driven = b.build().unwrap();
-    assert!(driven.loop_joints[0].actuated && driven.loop_joints[0].effort == 50.0);
+    assert!(driven.loop_joints()[0].actuated && driven.loop_joints()[0].effort == 50.0);
     // a push along the guide (+x) on the slider at rest, crank held free: the slider
     // accelerates along +x and the passive model refuses the effort
     let mut ld = LoopData::with_independent(&driven, Independent::Joints(vec![0])).unwrap();

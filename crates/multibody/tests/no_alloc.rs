@@ -5,6 +5,8 @@
 //! step with both integrators and both solvers, with the joint limits enforced both without
 //! and with contacts (and the limit stops on their own).
 
+mod common;
+
 use planar_multibody::*;
 use planar_testkit::allocations as count;
 
@@ -40,7 +42,7 @@ fn algorithms_do_not_allocate() {
         let mut b = vec![0.0; n];
         let mut qs = q.clone();
         let mut qds = qd.clone();
-        let frame = model.frames.len().checked_sub(1);
+        let frame = model.frames().len().checked_sub(1);
         let (allocs, ()) = count(|| {
             forward_kinematics(&model, &mut data, &q).unwrap();
             forward_kinematics_vel(&model, &mut data, &q, &qd).unwrap();
@@ -94,7 +96,7 @@ fn algorithms_do_not_allocate() {
                 sim_rk4_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, None).unwrap();
             }
         });
-        assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb);
+        assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb());
     }
 }
 
@@ -107,9 +109,9 @@ fn limits_do_not_allocate_with_contacts() {
         let n = model.nv();
         let first = if model.nv() > 3 { 3 } else { 0 }; // not the floating base
         for b in first + 1..=n {
-            model.limits[b].lower = -0.3;
-            model.limits[b].upper = 0.3;
-            model.limits[b].velocity = 2.0;
+            model = common::with_limits(&model, b, |l| l.lower = -0.3);
+            model = common::with_limits(&model, b, |l| l.upper = 0.3);
+            model = common::with_limits(&model, b, |l| l.velocity = 2.0);
         }
         let mut ctrl = |t: f64, q: &[f64], qd: &[f64], u: &mut [f64]| {
             for k in first..u.len() {
@@ -150,8 +152,8 @@ fn limits_do_not_allocate_with_contacts() {
         assert!(
             events > 100 && multiple > 10,
             "{} bodies: {events} events, {multiple} steps with several",
-            model.nb
+            model.nb()
         );
-        assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb);
+        assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb());
     }
 }

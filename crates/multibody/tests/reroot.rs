@@ -97,7 +97,7 @@ fn same_physics_after_rerooting() {
         // world poses of every body agree (old frame = new frame composed with new_x_old)
         let mut d_old = Data::new(&old);
         forward_kinematics(&old, &mut d_old, &q_old).unwrap();
-        for i in 1..new.nb {
+        for i in 1..new.nb() {
             let ob = rr.old_body[i];
             let x_old_from_new = rr.new_x_old[i].inverse().compose(&dn.x_world[i]);
             let xo = d_old.x_world[ob];
@@ -109,8 +109,8 @@ fn same_physics_after_rerooting() {
         }
         // the contact point is where the support joint is
         let foot = new.frame_id("foot").unwrap();
-        let contact_new = new.frames[foot].frame_x_body.inv_apply_point(contact);
-        let cw = body_point_world(&dn, new.frames[foot].body, contact_new);
+        let contact_new = new.frames()[foot].frame_x_body.inv_apply_point(contact);
+        let cw = body_point_world(&dn, new.frames()[foot].body, contact_new);
         assert!((cw[0] - 0.3).abs() < 1e-12 && (cw[1] + 0.1).abs() < 1e-12, "contact at {cw:?}");
         // energies
         let ke_new = kinetic_energy(new, &mut dn, &q, &qd).unwrap();
@@ -145,7 +145,7 @@ fn same_physics_after_rerooting() {
         // limits of reversed joints are mirrored
         for (k, j) in rr.joints.iter().enumerate() {
             if let JointOrigin::Joint { sign, .. } = *j {
-                let l = new.limits[k + 1];
+                let l = new.limits()[k + 1];
                 assert_eq!((l.lower, l.upper), if sign > 0.0 { (-1.0, 2.0) } else { (-2.0, 1.0) });
             }
         }

@@ -3,6 +3,8 @@
 //! at every stage, external forces, damping and saturation against closed forms, both
 //! solvers, the CSV trace and its limit events, input checks.
 
+mod common;
+
 use planar_multibody::*;
 
 /// Largest |E(t) - E(0)| over every sample of a passive RK4 run of the triple pendulum.
@@ -369,8 +371,8 @@ fn step_checks_its_inputs() {
 #[test]
 fn trace_events_are_every_steps_events() {
     let mut model = models::double_pendulum();
-    model.limits[2].lower = -0.3;
-    model.limits[2].upper = 0.3;
+    model = common::with_limits(&model, 2, |l| l.lower = -0.3);
+    model = common::with_limits(&model, 2, |l| l.upper = 0.3);
     let opts = SimOptions { record_every: 7, ..Default::default() };
     let (q0, qd0) = ([0.05, 0.0], [0.0, -2.0]);
     let trace = simulate(&model, &q0, &qd0, 700, opts, |_, _, _, _| {}, None).unwrap();

@@ -1,4 +1,5 @@
-//! Shared helpers of the multibody integration tests: random trees and states.
+//! Shared helpers of the multibody integration tests: random trees and states, and models with
+//! changed limits.
 #![allow(dead_code)]
 
 use planar_multibody::*;
@@ -75,4 +76,16 @@ pub fn random_tree(seed: u64, n: usize) -> Model {
         }
     }
     b.build().unwrap()
+}
+
+/// `model` with the limits of joint `i` (the joint of body `i`) changed by `f`, built again.
+pub fn with_limits(model: &Model, i: usize, f: impl FnOnce(&mut JointLimits)) -> Model {
+    let mut b = ModelBuilder::from_model(model);
+    b.update_joint_limits(&model.joint_names()[i], f).expect("valid limits");
+    b.build().expect("a valid model")
+}
+
+/// `model` with gravity `g`, built again.
+pub fn with_gravity(model: &Model, g: [f64; 2]) -> Model {
+    ModelBuilder::from_model(model).gravity(g).build().expect("a valid model")
 }
