@@ -285,8 +285,13 @@ fn massless_message(joints: &[(String, Real)]) -> String {
         if names.len() == 1 { "joint" } else { "joints" },
         names.join("`, `"),
         if names.len() == 1 { "s" } else { "" },
-        crate::urdf::repair::lock_arguments(joints)
+        lock_arguments(joints)
     )
+}
+
+/// The `--lock` arguments that weld the given joints at the given values.
+pub(crate) fn lock_arguments(joints: &[(String, Real)]) -> String {
+    joints.iter().map(|(j, v)| format!("--lock {j}={v}")).collect::<Vec<_>>().join(" ")
 }
 
 fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {

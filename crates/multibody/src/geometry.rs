@@ -16,6 +16,8 @@
 //!    hull of its projected vertices (Andrew's monotone chain, O(v log v)); other formats,
 //!    unreadable files and files over the size cap are skipped with a warning.
 //!
+//! These reductions and the mesh readers belong to the URDF loader and need the `urdf` feature.
+//!
 //! Mass properties from geometry (`mass_from_shapes`) integrate a uniform areal density over
 //! the planar shapes (parry's `mass_properties`), with the parallel-axis theorem to combine
 //! them (RBDA eq. 2.63 in the plane). The ground is the half-space `y <= height`;
@@ -27,7 +29,10 @@ use crate::data::Data;
 use crate::model::Model;
 use crate::spatial::{Inertia, Real, Transform};
 use parry2d_f64::math::{Pose, Rotation, Vector};
-use parry2d_f64::shape::{Ball, Capsule, ConvexPolygon, Cuboid, HalfSpace, SharedShape};
+use parry2d_f64::shape::{Ball, Capsule, HalfSpace, SharedShape};
+#[cfg(feature = "urdf")]
+use parry2d_f64::shape::{ConvexPolygon, Cuboid};
+#[cfg(feature = "urdf")]
 use std::path::Path;
 
 /// What a planar link shape is.
@@ -291,6 +296,7 @@ pub struct PlanarShape {
 /// The projection of a 3-D URDF shape onto the plane. Points are given to `project` in the
 /// shape's own 3-D frame and come back in the link's planar coordinates; `axis_dot_n` tells how
 /// a local 3-D direction lies against the plane normal (`|d . n|` for a unit `d`).
+#[cfg(feature = "urdf")]
 pub(crate) struct Projector<'a> {
     /// Local 3-D point -> link planar coordinates.
     pub project: &'a dyn Fn([Real; 3]) -> [Real; 2],
@@ -298,17 +304,21 @@ pub(crate) struct Projector<'a> {
     pub normal_component: &'a dyn Fn([Real; 3]) -> Real,
 }
 
+#[cfg(feature = "urdf")]
 const ALIGN_TOL: Real = 1e-9;
 
+#[cfg(feature = "urdf")]
 fn sub(a: [Real; 2], b: [Real; 2]) -> [Real; 2] {
     [a[0] - b[0], a[1] - b[1]]
 }
 
+#[cfg(feature = "urdf")]
 fn norm(a: [Real; 2]) -> Real {
     (a[0] * a[0] + a[1] * a[1]).sqrt()
 }
 
 /// Disc of radius `r` at the projected local origin.
+#[cfg(feature = "urdf")]
 pub(crate) fn disc(p: &Projector<'_>, r: Real) -> Option<PlanarShape> {
     if !(r.is_finite() && r > 0.0) {
         return None;
@@ -322,6 +332,7 @@ pub(crate) fn disc(p: &Projector<'_>, r: Real) -> Option<PlanarShape> {
 }
 
 /// Box of full sizes `size` centred on the local origin.
+#[cfg(feature = "urdf")]
 pub(crate) fn rectangle_or_hull(p: &Projector<'_>, size: [Real; 3]) -> Option<PlanarShape> {
     if size.iter().any(|s| !(s.is_finite() && *s > 0.0)) {
         return None;
@@ -355,6 +366,7 @@ pub(crate) fn rectangle_or_hull(p: &Projector<'_>, size: [Real; 3]) -> Option<Pl
 }
 
 /// Cylinder of radius `r` and length `l` along the local z axis.
+#[cfg(feature = "urdf")]
 pub(crate) fn cylinder(p: &Projector<'_>, r: Real, l: Real) -> Option<PlanarShape> {
     if !(r.is_finite() && r > 0.0 && l.is_finite() && l > 0.0) {
         return None;
@@ -385,6 +397,7 @@ pub(crate) fn cylinder(p: &Projector<'_>, r: Real, l: Real) -> Option<PlanarShap
 }
 
 /// Capsule of radius `r` and cylinder length `l` along the local z axis.
+#[cfg(feature = "urdf")]
 pub(crate) fn capsule(p: &Projector<'_>, r: Real, l: Real) -> Option<PlanarShape> {
     if !(r.is_finite() && r > 0.0 && l.is_finite() && l >= 0.0) {
         return None;
@@ -402,6 +415,7 @@ pub(crate) fn capsule(p: &Projector<'_>, r: Real, l: Real) -> Option<PlanarShape
 }
 
 /// Convex hull of planar points (already in link coordinates); `None` when they span no area.
+#[cfg(feature = "urdf")]
 pub(crate) fn hull_shape(points: &[[Real; 2]]) -> Option<PlanarShape> {
     let hull = convex_hull(points);
     if hull.len() < 3 {
@@ -448,6 +462,7 @@ pub fn convex_hull(points: &[[Real; 2]]) -> Vec<[Real; 2]> {
 }
 
 /// Reads the vertices of a mesh file (STL, binary or ASCII; Wavefront OBJ; COLLADA).
+#[cfg(feature = "urdf")]
 pub fn read_mesh_vertices(path: &Path) -> Result<Vec<[Real; 3]>, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
     mesh_vertices(path, &bytes)
@@ -456,6 +471,7 @@ pub fn read_mesh_vertices(path: &Path) -> Result<Vec<[Real; 3]>, String> {
 /// COLLADA's `<asset><unit meter>` scales the whole scene, node translations included, which
 /// mesh-loader applies to the vertices only: the scale and a copy of the text with the unit set
 /// to 1, whose vertices are then scaled here (`(1, None)` when the text has no unit to change).
+#[cfg(feature = "urdf")]
 fn collada_with_unit_one(bytes: &[u8]) -> (Real, Option<Vec<u8>>) {
     let Ok(text) = std::str::from_utf8(bytes) else { return (1.0, None) };
     let Ok(doc) = roxmltree::Document::parse(text) else { return (1.0, None) };
@@ -480,6 +496,7 @@ fn collada_with_unit_one(bytes: &[u8]) -> (Real, Option<Vec<u8>>) {
 
 /// Whether STL bytes have the binary layout (84 + 50 bytes per triangle, the count at byte 80)
 /// and yet a header that starts with `solid`, as some exporters write.
+#[cfg(feature = "urdf")]
 fn binary_stl_named_solid(bytes: &[u8]) -> bool {
     if bytes.len() < 84 || !bytes.trim_ascii_start().starts_with(b"solid") {
         return false;
@@ -492,6 +509,7 @@ fn binary_stl_named_solid(bytes: &[u8]) -> bool {
 /// format: `.stl`, `.obj` or `.dae`, any case), read by mesh-loader: every mesh of the file
 /// merged, COLLADA node transforms and `<unit>` applied (its `up_axis` is ignored, as ROS tools
 /// do). OBJ material libraries are not read: the shape needs the vertices only.
+#[cfg(feature = "urdf")]
 pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String> {
     let ext = path.extension().and_then(|e| e.to_str()).map(|e| e.to_ascii_lowercase()).unwrap_or_default();
     let loader = mesh_loader::Loader::default()
@@ -528,6 +546,7 @@ pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String
 #[cfg(test)]
 mod tests {
     use super::*;
+    use parry2d_f64::shape::Cuboid;
 
     #[test]
     fn hull_of_square_with_interior_points() {
@@ -545,11 +564,13 @@ mod tests {
         assert!((a - 1.0).abs() < 1e-15);
     }
 
+    #[cfg(feature = "urdf")]
     #[test]
     fn collinear_points_have_no_hull() {
         assert!(hull_shape(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0]]).is_none());
     }
 
+    #[cfg(feature = "urdf")]
     #[test]
     fn mesh_readers() {
         let dir = std::env::temp_dir().join(format!("planar-mesh-test-{}", std::process::id()));

@@ -11,11 +11,17 @@
 //!
 //! Conventions: x right, y up, z out of the page, angles counter-clockwise positive; motion
 //! vectors `[omega, vx, vy]`, force vectors `[n, fx, fy]`; SI units.
+//!
+//! Features, both on by default: `geometry` (the `geometry` module: link shapes, their mass
+//! properties and ground contact, with parry2d-f64) and `urdf` (the `urdf` loader and the mesh
+//! readers of `geometry`, with roxmltree, urdf-rs and mesh-loader; it implies `geometry`).
+//! Without them the crate is the core alone, with no XML parser and no collision library.
 #![warn(missing_docs)]
 
 pub mod algorithms;
 pub mod data;
 pub mod error;
+#[cfg(feature = "geometry")]
 pub mod geometry;
 pub mod limits;
 pub mod loops;
@@ -24,6 +30,7 @@ pub mod models;
 pub mod reroot;
 pub mod simulate;
 pub mod spatial;
+#[cfg(feature = "urdf")]
 pub mod urdf;
 
 pub use algorithms::aba::aba;

@@ -45,7 +45,7 @@ mod classify;
 mod limits;
 mod plane;
 mod read;
-pub(crate) mod repair;
+mod repair;
 pub mod xml;
 
 use crate::error::{Error, Result};

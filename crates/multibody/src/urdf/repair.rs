@@ -38,10 +38,8 @@ pub(crate) fn lock_value(lower: Real, upper: Real) -> Real {
     if lower <= upper { 0.0_f64.clamp(lower, upper) } else { 0.0 }
 }
 
-/// The `--lock` arguments that weld the given joints at the given values.
-pub(crate) fn lock_arguments(joints: &[(String, Real)]) -> String {
-    joints.iter().map(|(j, v)| format!("--lock {j}={v}")).collect::<Vec<_>>().join(" ")
-}
+// it lives beside the error whose message needs it, which exists without the `urdf` feature
+pub(crate) use crate::error::lock_arguments;
 
 #[cfg(test)]
 mod tests {
