@@ -24,7 +24,9 @@ fn bench(c: &mut Criterion) {
         let q: Vec<f64> = (0..=n).map(|k| if k == 0 { 0.0 } else { 0.01 * k as f64 }).collect();
         let mut rows = DMatrix::zeros(2, n + 1);
         group.bench_with_input(BenchmarkId::new("crba_rows_0_1", n), &n, |b, _| {
-            b.iter(|| crba_rows(&aug, &mut data, black_box(&q), &[0, 1], &mut rows).unwrap())
+            b.iter(|| {
+                crba_rows(&aug, &mut data, black_box(&q), &[0, 1], &mut rows).unwrap();
+            })
         });
         group.bench_with_input(BenchmarkId::new("full_crba", n), &n, |b, _| {
             b.iter(|| {

@@ -12,11 +12,16 @@ fn main() -> Result<()> {
     let q0 = [0.0; 3];
     let com = center_of_mass(&model, &mut data, &q0)?;
     let h = crba(&model, &mut data, &q0)?.clone();
-    println!("joints {:?}, mass {:.3} kg, centre of mass {:?}", model.joint_names_in_order(), data.mass, com);
+    println!(
+        "joints {:?}, mass {:.3} kg, centre of mass {:?}",
+        model.joint_names_in_order(),
+        data.mass(),
+        com
+    );
     println!("H(0) =\n{h:.6}");
     // rotational inertia about the support and the toppling time constant of eq. 16
     let i_support = h[(0, 0)];
-    let tc = (i_support / (data.mass * 9.81 * com[1])).sqrt();
+    let tc = (i_support / (data.mass() * 9.81 * com[1])).sqrt();
     println!("I about the support {i_support:.6} kg m^2; Tc = sqrt(I / (m g c_y)) = {tc:.4} s");
 
     let q = [0.05, 0.0, 0.0];

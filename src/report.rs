@@ -514,16 +514,16 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
     let mut q = vec![0.0; model.nv()];
     // the points of one frame: (body origins, frame points, point masses, com)
     let points = |data: &Data| -> Vec<[Real; 2]> {
-        let mut p: Vec<[Real; 2]> = (1..model.nb()).map(|i| data.x_world[i].r).collect();
+        let mut p: Vec<[Real; 2]> = (1..model.nb()).map(|i| data.x_world()[i].r).collect();
         for f in model.frames() {
-            p.push(data.x_world[f.body].inv_apply_point(f.frame_x_body.r));
+            p.push(data.x_world()[f.body].inv_apply_point(f.frame_x_body.r));
         }
         for lj in model.loop_joints() {
-            p.push(data.x_world[lj.body_a].inv_apply_point(lj.frame_a.r));
+            p.push(data.x_world()[lj.body_a].inv_apply_point(lj.frame_a.r));
         }
         for i in 1..model.nb() {
             if model.inertias()[i].m > 0.0 {
-                p.push(data.x_world[i].inv_apply_point(model.inertias()[i].com()));
+                p.push(data.x_world()[i].inv_apply_point(model.inertias()[i].com()));
             }
         }
         p
@@ -580,24 +580,24 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
         if forward_kinematics(model, &mut data, &q).is_err() {
             continue;
         }
-        let support = data.x_world[1].r;
+        let support = data.x_world()[1].r;
         // ground
         let g = to_px(support);
         canvas.line((0.0, g.1 + 1.0), (w as Real, g.1 + 1.0), 2.0, 5);
         // links
         for i in 2..model.nb() {
             let pa = model.parents()[i];
-            canvas.line(to_px(data.x_world[pa].r), to_px(data.x_world[i].r), 4.0, 2);
+            canvas.line(to_px(data.x_world()[pa].r), to_px(data.x_world()[i].r), 4.0, 2);
         }
         for fr in model.frames() {
-            let end = data.x_world[fr.body].inv_apply_point(fr.frame_x_body.r);
-            canvas.line(to_px(data.x_world[fr.body].r), to_px(end), 4.0, 2);
+            let end = data.x_world()[fr.body].inv_apply_point(fr.frame_x_body.r);
+            canvas.line(to_px(data.x_world()[fr.body].r), to_px(end), 4.0, 2);
         }
         // loop joints: each side from its body's origin to the joint, which closes the loop
         for lj in model.loop_joints() {
             for (body, frame) in [(lj.body_a, &lj.frame_a), (lj.body_b, &lj.frame_b)] {
-                let end = data.x_world[body].inv_apply_point(frame.r);
-                canvas.line(to_px(data.x_world[body].r), to_px(end), 4.0, 2);
+                let end = data.x_world()[body].inv_apply_point(frame.r);
+                canvas.line(to_px(data.x_world()[body].r), to_px(end), 4.0, 2);
             }
         }
         // a last link without a frame (nothing else draws it): origin to centre of mass
@@ -605,15 +605,15 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
             let inertia = &model.inertias()[i];
             let leaf = model.children()[i].is_empty() && !model.frames().iter().any(|f| f.body == i);
             if leaf && inertia.m > 0.0 {
-                let c = data.x_world[i].inv_apply_point(inertia.com());
-                canvas.line(to_px(data.x_world[i].r), to_px(c), 4.0, 2);
+                let c = data.x_world()[i].inv_apply_point(inertia.com());
+                canvas.line(to_px(data.x_world()[i].r), to_px(c), 4.0, 2);
             }
         }
         for i in 1..model.nb() {
-            canvas.disc(to_px(data.x_world[i].r).0, to_px(data.x_world[i].r).1, 4.0, 1);
+            canvas.disc(to_px(data.x_world()[i].r).0, to_px(data.x_world()[i].r).1, 4.0, 1);
             let inertia = &model.inertias()[i];
             if inertia.m > 0.0 {
-                let p = to_px(data.x_world[i].inv_apply_point(inertia.com()));
+                let p = to_px(data.x_world()[i].inv_apply_point(inertia.com()));
                 canvas.disc(p.0, p.1, 2.0 + 6.0 * inertia.m.sqrt(), 1);
             }
         }
@@ -622,7 +622,7 @@ pub fn save_gif(trace: &Trace, model: &Model, path: &Path, fps: Real) -> Result<
         let mut m = 0.0;
         for i in 1..model.nb() {
             let inertia = &model.inertias()[i];
-            let p = data.x_world[i].inv_apply_point(inertia.com());
+            let p = data.x_world()[i].inv_apply_point(inertia.com());
             com[0] += inertia.m * p[0];
             com[1] += inertia.m * p[1];
             m += inertia.m;

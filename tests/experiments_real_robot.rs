@@ -68,8 +68,8 @@ fn a_link_below_the_ground_is_a_fall_naming_the_link() {
         .flat_map(|i| {
             let m = &spec.model;
             [
-                d.x_world[i].inv_apply_point([0.0, 0.0])[1],
-                d.x_world[i].inv_apply_point(m.inertias()[i].com())[1],
+                d.x_world()[i].inv_apply_point([0.0, 0.0])[1],
+                d.x_world()[i].inv_apply_point(m.inertias()[i].com())[1],
             ]
         })
         .fold(f64::INFINITY, f64::min);

@@ -117,13 +117,13 @@ fn rerooted_shapes_stay_on_their_links() {
     let mut dn = Data::new(new);
     forward_kinematics(new, &mut dn, &q).unwrap();
     let torso = new.body_id("torso").unwrap();
-    let xw = rr.new_x_old[torso].inverse().compose(&dn.x_world[torso]);
+    let xw = rr.new_x_old[torso].inverse().compose(&dn.x_world()[torso]);
     let pos = xw.inv_apply_point([0.0, 0.0]);
     // the URDF's floating joint has an origin: the base x, y, theta move the torso from there
     let mut d_old = Data::new(&old);
     forward_kinematics(&old, &mut d_old, &vec![0.0; old.nv()]).unwrap();
     let t_old = old.body_id("torso").unwrap();
-    let (o, a0) = (d_old.x_world[t_old].inv_apply_point([0.0, 0.0]), d_old.x_world[t_old].angle());
+    let (o, a0) = (d_old.x_world()[t_old].inv_apply_point([0.0, 0.0]), d_old.x_world()[t_old].angle());
     let mut q_old = vec![0.0; old.nv()];
     q_old[..3].copy_from_slice(&[pos[0] - o[0], pos[1] - o[1], xw.angle() - a0]);
     for (k, j) in rr.joints.iter().enumerate() {
@@ -165,8 +165,8 @@ fn skeleton_lowest_point_is_the_lowest_joint_or_mass() {
         forward_kinematics(&m, &mut d, &q).unwrap();
         let mut lowest = f64::INFINITY;
         for i in 1..m.nb() {
-            let o = d.x_world[i].inv_apply_point([0.0, 0.0]);
-            let c = d.x_world[i].inv_apply_point(m.inertias()[i].com());
+            let o = d.x_world()[i].inv_apply_point([0.0, 0.0]);
+            let c = d.x_world()[i].inv_apply_point(m.inertias()[i].com());
             if i >= 2 {
                 lowest = lowest.min(o[1]);
             }

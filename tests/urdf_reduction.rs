@@ -397,7 +397,7 @@ fn prismatic_loop_joint_guides_the_slider() {
         let s = m.body_id("slider").unwrap();
         let p = planar::multibody::body_point_world(&d, s, [0.0, 0.0]);
         assert!((p[0] - x).abs() < 1e-10 && p[1].abs() < 1e-10, "{p:?} vs {x}");
-        assert!(d.x_world[s].angle().abs() < 1e-10);
+        assert!(d.x_world()[s].angle().abs() < 1e-10);
     }
 }
 

@@ -173,7 +173,7 @@ fn time_all(mechs: &[(String, Model)], only: Option<&str>) {
                 name,
                 measure(|k| {
                     forward_kinematics(model, d, &st.q[k]).unwrap();
-                    black_box(&d.x_world);
+                    black_box(&d.x_world());
                 }),
             );
         }
@@ -276,7 +276,13 @@ fn phases(mechs: &[(String, Model)]) {
         let mut data = Data::new(model);
         let st = make_states(model.nv());
         let d = &mut data;
-        line("poses", name, measure(|k| forward_kinematics(model, d, &st.q[k]).unwrap()));
+        line(
+            "poses",
+            name,
+            measure(|k| {
+                black_box(forward_kinematics(model, d, &st.q[k]).unwrap());
+            }),
+        );
         line(
             "crba",
             name,
@@ -293,14 +299,15 @@ fn phases(mechs: &[(String, Model)]) {
         );
         // factor and solve on the H of one state (a fresh copy per call; the copy timed apart)
         crba(model, d, &st.q[0]).unwrap();
-        let h = d.h.clone();
-        line("copy_h", name, measure(|_| d.l.copy_from(black_box(&h))));
+        let h = d.h().clone();
+        let mut l = h.clone();
+        line("copy_h", name, measure(|_| l.copy_from(black_box(&h))));
         line(
             "copy_h+ltdl_factor",
             name,
             measure(|_| {
-                d.l.copy_from(black_box(&h));
-                ltdl_factor(model, &mut d.l).unwrap();
+                l.copy_from(black_box(&h));
+                ltdl_factor(model, &mut l).unwrap();
             }),
         );
         let mut b = st.tau[0].clone();
@@ -309,7 +316,7 @@ fn phases(mechs: &[(String, Model)]) {
             name,
             measure(|k| {
                 b.copy_from_slice(&st.tau[k]);
-                ltdl_solve(model, &d.l, black_box(&mut b)).unwrap();
+                ltdl_solve(model, &l, black_box(&mut b)).unwrap();
             }),
         );
         line(
@@ -369,7 +376,9 @@ fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
     for i in 0..calls {
         let k = i & (K - 1);
         match algo {
-            "fk" => forward_kinematics(model, d, &st.q[k]).unwrap(),
+            "fk" => {
+                black_box(forward_kinematics(model, d, &st.q[k]).unwrap());
+            }
             "crba" => {
                 black_box(crba(model, d, &st.q[k]).unwrap());
             }
@@ -395,7 +404,7 @@ fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
             }
         }
     }
-    black_box(&d.x_world);
+    black_box(&d.x_world());
 }
 
 /// The floor of CRBA's arithmetic on a chain of N revolute-z joints: H written straight from

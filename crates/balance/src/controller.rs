@@ -552,7 +552,11 @@ impl Controller {
         let mut rest = std::mem::take(&mut sys.qdd_aug);
         sys.rest_acc_from_y(&self.ydd3, &mut rest[2..]);
         sys.qdd_aug = rest;
-        let r = rnea_at_poses(&sys.aug, &mut sys.data, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
+        let poses = sys
+            .poses
+            .ok_or(planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" })?;
+        let r =
+            rnea_at_poses(&sys.aug, &mut sys.data, poses, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
         let b0 = tau0 - r[0];
         let b1 = -r[1];
         // [h01 h02; h11 h12] [qdd1; ydd2] = [b0; b1], determinant h01 h12 - h02 h11 = D
@@ -564,7 +568,7 @@ impl Controller {
         let mut rest = std::mem::take(&mut sys.qdd_aug);
         sys.rest_acc_from_y(&self.ydd3, &mut rest[2..]);
         sys.qdd_aug = rest;
-        rnea_at_poses(&sys.aug, &mut sys.data, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
+        rnea_at_poses(&sys.aug, &mut sys.data, poses, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
         let out = &mut self.out;
         out.gains = k;
         out.polynomial = self.polynomial;
@@ -578,14 +582,14 @@ impl Controller {
         out.tau[0] = 0.0;
         match &sys.loops {
             None => {
-                out.tau[1..].copy_from_slice(&sys.data.tau.as_slice()[2..]);
+                out.tau[1..].copy_from_slice(&sys.data.tau().as_slice()[2..]);
                 sys.mapping.u_from_tau(&out.tau[1..], &mut out.u);
             }
             Some(lp) => {
                 // projected onto the independent coordinates: u_z = P^T tau_tree; the actuators
                 // sit at the independent joints, the dependent joints are passive
                 out.tau.fill(0.0);
-                let tau_tree = &sys.data.tau.as_slice()[2..];
+                let tau_tree = &sys.data.tau().as_slice()[2..];
                 for (k, &i) in lp.za_idx.iter().enumerate() {
                     let mut s = 0.0;
                     for (j, t) in tau_tree.iter().enumerate() {
@@ -599,7 +603,7 @@ impl Controller {
         }
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
         // axes of the world) to the robot
-        let f: Force = sys.data.x_world[1].inv_apply_force(&sys.data.f[1]);
+        let f: Force = sys.data.x_world()[1].inv_apply_force(&sys.data.f()[1]);
         let fy = f.fy;
         let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
         out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(pg.support), friction_needed };

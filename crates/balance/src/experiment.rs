@@ -487,7 +487,7 @@ pub fn balance_support_angle(model: &Model, support: usize, q: &mut [Real]) -> R
     let mut data = Data::new(model);
     let offset = |q: &[Real], data: &mut Data| -> Result<[Real; 2]> {
         let c = planar_multibody::center_of_mass(model, data, q)?;
-        let p = data.x_world[body].inv_apply_point([0.0, 0.0]);
+        let p = data.x_world()[body].inv_apply_point([0.0, 0.0]);
         Ok([c[0] - p[0], c[1] - p[1]])
     };
     let d = offset(q, &mut data)?;
@@ -946,7 +946,7 @@ impl Experiment {
         })?;
         let mut data_rx = Data::new(model);
         planar_multibody::forward_kinematics(model, &mut data_rx, &q0)?;
-        let support_y = data_rx.x_world[1].r[1];
+        let support_y = data_rx.x_world()[1].r[1];
         Ok(Experiment {
             controller,
             plant,

@@ -199,19 +199,20 @@ impl BalanceSystem {
         self.q_aug[1] *= self.support_sign;
         self.qd_aug[1] *= self.support_sign;
         let aug = &self.aug;
-        let data = &mut self.data;
-        forward_kinematics_vel(aug, data, &self.q_aug, &self.qd_aug)?;
         // the poses of forward_kinematics_vel serve the rows and both RNEAs of the controller
-        crba_rows_at_poses(aug, data, &[0, 1], &mut self.rows)?;
+        let poses = forward_kinematics_vel(aug, &mut self.data, &self.q_aug, &self.qd_aug)?;
+        self.poses = Some(poses);
+        let composites = crba_rows_at_poses(aug, &mut self.data, poses, &[0, 1], &mut self.rows)?;
+        let data = composites.data();
         let gk = &mut self.gains;
         let g = self.g;
         let na = self.mapping.n();
         let n1 = n - 1;
 
         // 2. mass, centre of mass, momenta
-        let whole = data.i_c[2].transform_to_parent(&data.x_world[2]);
+        let whole = composites.composite_world(2);
         let m = whole.m;
-        let support = data.x_world[2].r;
+        let support = data.x_world()[2].r;
         gk.mass = m;
         gk.support = support;
         gk.com = [whole.h[0] / m - support[0], whole.h[1] / m - support[1]];
@@ -221,7 +222,7 @@ impl BalanceSystem {
             p0 += self.rows[(0, j)] * self.qd_aug[j];
             // the vertical momentum: s = [0, 0, 1] against I^c_j s_j
             if j >= 1 {
-                py += data.f_world[j + 1].fy * self.qd_aug[j];
+                py += composites.force_world(j + 1).fy * self.qd_aug[j];
             }
         }
         gk.com_vel = [p0 / m, py / m];
@@ -323,7 +324,7 @@ impl BalanceSystem {
             let inertia = &aug.inertias()[k];
             if inertia.m > 0.0 {
                 let c_local = inertia.com();
-                let c_w = data.x_world[k].inv_apply_point(c_local);
+                let c_w = data.x_world()[k].inv_apply_point(c_local);
                 let (cd_w, _) = body_point_velocity(data, k, c_local);
                 self.dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
                 self.di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
@@ -339,13 +340,13 @@ impl BalanceSystem {
             self.dh[p][1] += dh[1];
             self.di[p] += di;
         }
-        let s0 = data.s_world[1];
-        let s1 = data.s_world[2];
+        let s0 = composites.axis_world(1);
+        let s1 = composites.axis_world(2);
         for b in 2..nb {
-            let s = data.s_world[b];
-            let v_w = data.x_world[b].inv_apply_motion(&data.v[b]);
+            let s = composites.axis_world(b);
+            let v_w = data.x_world()[b].inv_apply_motion(&data.v()[b]);
             let s_dot = v_w.cross_motion(&s);
-            let ic_w = data.i_c[b].transform_to_parent(&data.x_world[b]);
+            let ic_w = composites.composite_world(b);
             let ic_dot = Inertia { m: 0.0, h: self.dh[b], i_o: self.di[b] };
             let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
             self.hdot0[b - 1] = s0.dot(&f_dot);

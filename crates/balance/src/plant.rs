@@ -177,7 +177,7 @@ impl Plant {
             }
         };
         rnea(model, data, q, qd, qdd, f_ext)?;
-        Ok(data.x_world[1].inv_apply_force(&data.f[1]))
+        Ok(data.x_world()[1].inv_apply_force(&data.f()[1]))
     }
 
     /// The residual `max |phi(q)|` after the last projection (0 for a tree).

@@ -23,7 +23,7 @@ use crate::gains::{PlantGains, Tolerances};
 use crate::mapping::Mapping;
 use nalgebra::DMatrix;
 use planar_multibody::loops::{Independent, LoopData};
-use planar_multibody::{Data, JointSpec, JointType, Model, ModelBuilder, Real};
+use planar_multibody::{Data, JointSpec, JointType, Model, ModelBuilder, Poses, Real};
 
 /// Name of the fictitious prismatic joint 0 (and its massless body) in the augmented model.
 pub const JOINT0: &str = "balance_x0";
@@ -35,6 +35,8 @@ pub struct BalanceSystem {
     pub(crate) user: Model,
     pub(crate) aug: Model,
     pub(crate) data: Data,
+    /// The token of the poses of the last update, which the controller's RNEAs reuse.
+    pub(crate) poses: Option<Poses>,
     pub(crate) support: String,
     /// +1 for a counter-clockwise support joint, -1 for a clockwise one (`q_aug[1] = sign q[0]`).
     pub(crate) support_sign: Real,
@@ -134,6 +136,7 @@ impl BalanceSystem {
         let m_mat = &p_mat * mapping.g();
         Ok(BalanceSystem {
             data: Data::new(&aug),
+            poses: None,
             user: model.clone(),
             aug,
             support: support.to_string(),

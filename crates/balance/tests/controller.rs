@@ -52,11 +52,11 @@ fn com_acceleration(model: &Model, data: &mut Data, q: &[Real], qd: &[Real], qdd
     for k in 1..model.nb() {
         let i = model.inertias()[k];
         let c = i.com();
-        let (a, v) = (data.a[k], data.v[k]);
+        let (a, v) = (data.a()[k], data.v()[k]);
         // classical acceleration of the body point c, in body coordinates
         let vp = [v.vx - v.w * c[1], v.vy + v.w * c[0]];
         let ap = [a.vx - a.w * c[1] - v.w * vp[1], a.vy + a.w * c[0] + v.w * vp[0]];
-        let aw = data.x_world[k].inv_rotate(ap);
+        let aw = data.x_world()[k].inv_rotate(ap);
         f[0] += i.m * aw[0];
         f[1] += i.m * aw[1];
         m += i.m;

@@ -136,7 +136,7 @@ fn rerooted_robot_has_the_physical_plant_quantities() {
         let origin = rr.new_x_old[torso].apply_point([0.0, 0.0]);
         let pos = body_point_world(&dn, torso, origin);
         let (vel, w) = body_point_velocity(&dn, torso, origin);
-        let xw = rr.new_x_old[torso].inverse().compose(&dn.x_world[torso]);
+        let xw = rr.new_x_old[torso].inverse().compose(&dn.x_world()[torso]);
         let mut q_old = vec![0.0; old.nv()];
         let mut qd_old = vec![0.0; old.nv()];
         q_old[..3].copy_from_slice(&[pos[0], pos[1], xw.angle()]);

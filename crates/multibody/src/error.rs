@@ -267,6 +267,15 @@ pub enum Error {
         /// The upper limit.
         upper: Real,
     },
+    /// A function that reuses the poses in a `Data` was given the token of other poses (an
+    /// earlier computation, or another `Data`).
+    #[error(
+        "{what}: the poses in this Data are not those of the token (computed again since, or another Data's)"
+    )]
+    StalePoses {
+        /// The function.
+        what: &'static str,
+    },
     /// The joint-limit stops found no state within the limits (limits that the mechanism's
     /// kinematics cannot satisfy together).
     #[error("joint `{joint}`: the limit stop cannot be resolved: {reason}")]

@@ -36,7 +36,7 @@ pub mod spatial;
 pub mod urdf;
 
 pub use algorithms::aba::aba;
-pub use algorithms::crba::{crba, crba_rows, crba_rows_at_poses};
+pub use algorithms::crba::{Composites, crba, crba_rows, crba_rows_at_poses};
 pub use algorithms::energy::{kinetic_energy, potential_energy, total_energy};
 pub use algorithms::kinematics::{
     body_point_jacobian, body_point_velocity, body_point_world, forward_kinematics, forward_kinematics_acc,
@@ -48,7 +48,7 @@ pub use algorithms::momentum::{
 };
 pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, rnea_at_poses};
 pub use builder::{BASE, JointSpec, ModelBuilder};
-pub use data::Data;
+pub use data::{Data, Poses};
 pub use error::{Error, ModelError, Result};
 pub use joint::{JointLimits, JointType};
 pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};

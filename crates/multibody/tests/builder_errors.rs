@@ -509,36 +509,6 @@ fn long_tiny_and_lopsided_chains_build() {
     assert!(tau.iter().zip(g.iter()).all(|(t, g)| t.abs() <= 1e-6 * (1.0 + g.abs())), "tau = 0 is recovered");
 }
 
-/// The identity the singularity test rests on: ABA's pivots `D_i = S_i^T I^A_i S_i` are the
-/// pivots of the leaves-first LTDL factorisation of H, on a branched tree with prismatic joints.
-#[test]
-fn articulated_pivots_are_the_ltdl_pivots() {
-    let mut b = ModelBuilder::new();
-    b.add_body("a", "world", JointSpec::revolute("j1").at(0.1, 0.2), Inertia::new(1.0, [0.3, 0.1], 0.02))
-        .unwrap();
-    b.add_body(
-        "s",
-        "a",
-        JointSpec::prismatic("j2", [0.6, 0.8]).at(0.5, 0.0),
-        Inertia::new(0.7, [0.0, 0.2], 0.01),
-    )
-    .unwrap();
-    b.add_body("c", "s", JointSpec::revolute_cw("j3").at(0.0, 0.4), Inertia::new(0.4, [0.2, 0.0], 0.005))
-        .unwrap();
-    b.add_body("d", "a", JointSpec::revolute("j4").at(-0.3, 0.1), Inertia::new(0.9, [0.0, -0.3], 0.03))
-        .unwrap();
-    let m = b.build().unwrap();
-    let mut d = Data::new(&m);
-    let q = [0.4, -0.2, 1.1, 2.0];
-    aba(&m, &mut d, &q, &[0.0; 4], &[0.0; 4], ExternalForces::None).unwrap();
-    let pivots: Vec<f64> = (1..m.nb()).map(|i| 1.0 / d.d_inv[i]).collect();
-    let mut h = crba(&m, &mut d, &q).unwrap().clone();
-    ltdl_factor(&m, &mut h).unwrap();
-    for k in 0..4 {
-        assert!((h[(k, k)] - pivots[k]).abs() < 1e-13 * h[(k, k)], "{k}: {} vs {}", h[(k, k)], pivots[k]);
-    }
-}
-
 /// Every joint whose subtree has no mass is named in one error (the nearest the root of each
 /// massless branch), with the revolute joints whose subtree has no rotational inertia.
 #[test]

@@ -208,11 +208,11 @@ fn oblique_prismatic_closed_form() {
         assert!((qdd - (tau / m + g_dot_u)).abs() < 1e-13, "{qdd}");
         // the body moved along the world axis
         forward_kinematics(&model, &mut data, &[q]).unwrap();
-        let o = data.x_world[1].r;
+        let o = data.x_world()[1].r;
         assert!(
             (o[0] - (0.3 + q * u_world[0])).abs() < 1e-15 && (o[1] - (-0.2 + q * u_world[1])).abs() < 1e-15
         );
-        assert!((data.x_world[1].angle() - beta).abs() < 1e-15);
+        assert!((data.x_world()[1].angle() - beta).abs() < 1e-15);
     }
 }
 
@@ -333,7 +333,7 @@ fn triple_pendulum_is_the_papers() {
         assert!((model.inertias()[i].m - m[k]).abs() < 1e-15 && model.inertias()[i].i_com().abs() < 1e-15);
         let p = body_point_world(&data, i, model.inertias()[i].com());
         assert!(p[0].abs() < 1e-15 && (p[1] - y_mass[k]).abs() < 1e-15, "mass {k} at {p:?}");
-        assert!((data.x_world[i].r[1] - y_joint[k]).abs() < 1e-15, "joint {k}");
+        assert!((data.x_world()[i].r[1] - y_joint[k]).abs() < 1e-15, "joint {k}");
     }
     let (tip, _) = frame_pose(&model, &data, model.frame_id("tip").unwrap());
     assert!(tip[0].abs() < 1e-15 && (tip[1] - 0.8).abs() < 1e-15);

@@ -82,11 +82,11 @@ proptest! {
             let mut h_sub = Force::ZERO;
             for k in i..model.nb() {
                 if model.is_ancestor(i, k) {
-                    let hk = model.inertias()[k].mul_motion(&data.v[k]);
-                    h_sub += data.x_world[k].inv_apply_force(&hk);
+                    let hk = model.inertias()[k].mul_motion(&data.v()[k]);
+                    h_sub += data.x_world()[k].inv_apply_force(&hk);
                 }
             }
-            let s_w = data.x_world[i].inv_apply_motion(&model.joint_types()[i].s());
+            let s_w = data.x_world()[i].inv_apply_motion(&model.joint_types()[i].s());
             let pi = s_w.dot(&h_sub) + model.armature()[i] * qd[i - 1];
             prop_assert!((pi - p[i - 1]).abs() < 1e-10 * (1.0 + p[i - 1].abs()), "{} vs {}", pi, p[i - 1]);
         }
@@ -206,7 +206,7 @@ fn momentum_and_energy_against_independent_sums() {
             let qk: Vec<f64> = q.iter().zip(&qd).map(|(a, b)| a + k * eps * b).collect();
             forward_kinematics(&model, &mut data, &qk).unwrap();
             (1..model.nb())
-                .map(|i| (body_point_world(&data, i, model.inertias()[i].com()), data.x_world[i].angle()))
+                .map(|i| (body_point_world(&data, i, model.inertias()[i].com()), data.x_world()[i].angle()))
                 .collect()
         };
         let (plus, zero, minus) = (at(1.0), at(0.0), at(-1.0));
@@ -268,14 +268,14 @@ fn accelerations_are_derivatives_of_velocities() {
             let qt: Vec<f64> = (0..nv).map(|k| q[k] + t * qd[k] + 0.5 * t * t * qdd[k]).collect();
             let qdt: Vec<f64> = (0..nv).map(|k| qd[k] + t * qdd[k]).collect();
             forward_kinematics_vel(&model, &mut data, &qt, &qdt).unwrap();
-            data.v.clone()
+            data.v().to_vec()
         };
         let (vp, vm) = (vel(eps), vel(-eps));
         let mut data = Data::new(&model);
         forward_kinematics_acc(&model, &mut data, &q, &qd, &qdd).unwrap();
         for i in 1..model.nb() {
             let fd = (vp[i] - vm[i]) * (1.0 / (2.0 * eps));
-            let err = (data.a[i] - fd).to_vector().amax();
+            let err = (data.a()[i] - fd).to_vector().amax();
             assert!(err < 1e-7 * (1.0 + fd.to_vector().amax()), "seed {seed} body {i}: {err:e}");
         }
     }
@@ -295,7 +295,7 @@ fn external_forces_world_equals_body() {
             .collect();
         let mut data = Data::new(&model);
         forward_kinematics(&model, &mut data, &q).unwrap();
-        let body: Vec<Force> = (0..nv).map(|k| data.x_world[k + 1].apply_force(&world[k])).collect();
+        let body: Vec<Force> = (0..nv).map(|k| data.x_world()[k + 1].apply_force(&world[k])).collect();
         let tw = rnea(&model, &mut data, &q, &qd, &qdd, ExternalForces::World(&world)).unwrap().clone();
         let tb = rnea(&model, &mut data, &q, &qd, &qdd, ExternalForces::Body(&body)).unwrap().clone();
         let t0 = rnea(&model, &mut data, &q, &qd, &qdd, ExternalForces::None).unwrap().clone();
@@ -324,8 +324,8 @@ fn ltdl_matches_dense_cholesky() {
         let mut data = Data::new(&model);
         let qdd =
             forward_dynamics_crba(&model, &mut data, &q, &qd, &tau, ExternalForces::None).unwrap().clone();
-        let h = data.h.clone();
-        let rhs = DVector::from_column_slice(&tau) - &data.c;
+        let h = data.h().clone();
+        let rhs = DVector::from_column_slice(&tau) - data.c();
         let dense = h.cholesky().unwrap().solve(&rhs);
         assert!((&qdd - &dense).amax() < 1e-9 * (1.0 + dense.amax()), "n = {nv}");
         let qdd_aba = aba(&model, &mut data, &q, &qd, &tau, ExternalForces::None).unwrap().clone();
@@ -348,19 +348,33 @@ fn at_poses_variants_match_the_full_algorithms() {
         let pick: Vec<usize> = (0..2.min(nv)).map(|k| (k * 7 + seed as usize) % nv).collect();
         crba_rows(&model, &mut data, &q, &pick, &mut rows).unwrap();
         let mut other = Data::new(&model);
-        forward_kinematics_vel(&model, &mut other, &q, &qd).unwrap();
+        let poses = forward_kinematics_vel(&model, &mut other, &q, &qd).unwrap();
         let mut rows2 = DMatrix::zeros(pick.len(), nv);
-        crba_rows_at_poses(&model, &mut other, &pick, &mut rows2).unwrap();
+        crba_rows_at_poses(&model, &mut other, poses, &pick, &mut rows2).unwrap();
         assert_eq!(rows, rows2, "seed {seed}");
-        let tau2 = rnea_at_poses(&model, &mut other, &qd, &qdd, ExternalForces::None).unwrap();
+        let tau2 = rnea_at_poses(&model, &mut other, poses, &qd, &qdd, ExternalForces::None).unwrap();
         assert!(max_abs((&tau - tau2).as_slice()) < 1e-12, "seed {seed}");
-        // poses of another configuration: the answer is that configuration's
+        // poses of another configuration: the old token is stale, the new one gives that
+        // configuration's answer
         let q_other = rng.vec(nv, -2.0, 2.0);
-        forward_kinematics(&model, &mut other, &q_other).unwrap();
-        let tau3 = rnea_at_poses(&model, &mut other, &qd, &qdd, ExternalForces::None).unwrap().clone();
+        let new = forward_kinematics(&model, &mut other, &q_other).unwrap();
+        let stale = rnea_at_poses(&model, &mut other, poses, &qd, &qdd, ExternalForces::None);
+        assert!(matches!(stale, Err(Error::StalePoses { what: "rnea_at_poses" })), "seed {seed}");
+        assert!(matches!(
+            crba_rows_at_poses(&model, &mut other, poses, &pick, &mut rows2),
+            Err(Error::StalePoses { .. })
+        ));
+        let tau3 = rnea_at_poses(&model, &mut other, new, &qd, &qdd, ExternalForces::None).unwrap().clone();
         let tau_other = rnea(&model, &mut data, &q_other, &qd, &qdd, ExternalForces::None).unwrap();
         assert!(max_abs((&tau3 - tau_other).as_slice()) < 1e-12);
-        assert!(rnea_at_poses(&model, &mut other, &qd[1..], &qdd, ExternalForces::None).is_err());
+        // every computation of the poses stales the token: here an RNEA at some q
+        rnea(&model, &mut other, &q_other, &qd, &qdd, ExternalForces::None).unwrap();
+        assert!(rnea_at_poses(&model, &mut other, new, &qd, &qdd, ExternalForces::None).is_err());
+        // a token of another Data (a clone too) is refused
+        let again = forward_kinematics(&model, &mut other, &q_other).unwrap();
+        let mut copy = other.clone();
+        assert!(rnea_at_poses(&model, &mut copy, again, &qd, &qdd, ExternalForces::None).is_err());
+        assert!(rnea_at_poses(&model, &mut other, again, &qd[1..], &qdd, ExternalForces::None).is_err());
     }
 }
 
@@ -412,17 +426,18 @@ fn composite_inertias_are_kept_in_data() {
         let q = rng.vec(nv, -3.0, 3.0);
         let mut data = Data::new(&model);
         crba(&model, &mut data, &q).unwrap();
-        let world = data.i_c_world.clone();
+        let world = data.i_c_world().to_vec();
         let mut rows = DMatrix::zeros(1, nv);
-        crba_rows(&model, &mut data, &q, &[0], &mut rows).unwrap();
+        let composites = crba_rows(&model, &mut data, &q, &[0], &mut rows).unwrap();
+        let x_world = composites.data().x_world();
         for i in 1..model.nb() {
             let mut sum = Inertia::ZERO;
             for k in i..model.nb() {
                 if model.is_ancestor(i, k) {
-                    sum += model.inertias()[k].transform_to_parent(&data.x_world[k]);
+                    sum += model.inertias()[k].transform_to_parent(&x_world[k]);
                 }
             }
-            let body = data.i_c[i].transform_to_parent(&data.x_world[i]);
+            let body = composites.composite_world(i);
             for got in [world[i], body] {
                 assert!((got.to_matrix() - sum.to_matrix()).amax() < 1e-12, "seed {seed} body {i}");
             }

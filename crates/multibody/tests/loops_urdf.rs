@@ -82,7 +82,7 @@ fn prismatic_loop_joint_on_a_rotated_origin_guides_the_slider_on_a_tilted_line()
         let p = body_point_world(&d, slider, [0.0, 0.0]);
         assert!((p[0] - tip[0]).abs() < 1e-10 && (p[1] - tip[1]).abs() < 1e-10, "{p:?} vs {tip:?}");
         // both frames carry the same rotation: the slider keeps the base's orientation
-        assert!(wrap(d.x_world[slider].angle()).abs() < 1e-10);
+        assert!(wrap(d.x_world()[slider].angle()).abs() < 1e-10);
         // and the loop is usable by the dynamics
         let qd = [0.0; 3];
         let a = forward_dynamics(&m, &mut ld, &q, &qd, &[0.0; 3], &[]).unwrap().clone();
@@ -136,7 +136,7 @@ fn fixed_loop_joint_welds_to_a_rotated_base_frame() {
             forward_kinematics(&m, &mut d, &q).unwrap();
             let o = body_point_world(&d, stub, [0.0, 0.0]);
             assert!((o[0] - 1.0).abs() < 1e-10 && o[1].abs() < 1e-10, "{o:?}");
-            assert!(wrap(d.x_world[stub].angle() - 0.3).abs() < 1e-10);
+            assert!(wrap(d.x_world()[stub].angle() - 0.3).abs() < 1e-10);
         }
     }
 }

@@ -49,10 +49,10 @@ fn robot(rng: &mut Rng, n: usize) -> Model {
 }
 
 fn classical_acc(data: &Data, body: usize, p: [Real; 2]) -> [Real; 2] {
-    let (a, v) = (data.a[body], data.v[body]);
+    let (a, v) = (data.a()[body], data.v()[body]);
     let vp = [v.vx - v.w * p[1], v.vy + v.w * p[0]];
     let ap = [a.vx - a.w * p[1] - v.w * vp[1], a.vy + a.w * p[0] + v.w * vp[0]];
-    data.x_world[body].inv_rotate(ap)
+    data.x_world()[body].inv_rotate(ap)
 }
 
 #[test]
@@ -80,13 +80,13 @@ fn same_physics_after_rerooting() {
         let pos = body_point_world(&dn, torso_new, origin);
         let (vel, w) = body_point_velocity(&dn, torso_new, origin);
         let acc = classical_acc(&dn, torso_new, origin);
-        let xw = rr.new_x_old[torso_new].inverse().compose(&dn.x_world[torso_new]);
+        let xw = rr.new_x_old[torso_new].inverse().compose(&dn.x_world()[torso_new]);
         let mut q_old = vec![0.0; old.nv()];
         let mut qd_old = vec![0.0; old.nv()];
         let mut qdd_old = vec![0.0; old.nv()];
         q_old[..3].copy_from_slice(&[pos[0], pos[1], xw.angle()]);
         qd_old[..3].copy_from_slice(&[vel[0], vel[1], w]);
-        qdd_old[..3].copy_from_slice(&[acc[0], acc[1], dn.a[torso_new].w]);
+        qdd_old[..3].copy_from_slice(&[acc[0], acc[1], dn.a()[torso_new].w]);
         for (k, j) in rr.joints.iter().enumerate() {
             if let JointOrigin::Joint { old: o, sign } = *j {
                 q_old[o] = sign * q[k];
@@ -99,8 +99,8 @@ fn same_physics_after_rerooting() {
         forward_kinematics(&old, &mut d_old, &q_old).unwrap();
         for i in 1..new.nb() {
             let ob = rr.old_body[i];
-            let x_old_from_new = rr.new_x_old[i].inverse().compose(&dn.x_world[i]);
-            let xo = d_old.x_world[ob];
+            let x_old_from_new = rr.new_x_old[i].inverse().compose(&dn.x_world()[i]);
+            let xo = d_old.x_world()[ob];
             assert!((x_old_from_new.c - xo.c).abs() < 1e-12 && (x_old_from_new.s - xo.s).abs() < 1e-12);
             assert!(
                 (x_old_from_new.r[0] - xo.r[0]).abs() < 1e-12
@@ -123,7 +123,7 @@ fn same_physics_after_rerooting() {
         // foot (the force across the new support joint) as an external force: the robot joints
         // need the same torques (by sign) and the free floating base none
         rnea(new, &mut dn, &q, &qd, qdd.as_slice(), ExternalForces::None).unwrap();
-        let ground = dn.x_world[1].inv_apply_force(&dn.f[1]);
+        let ground = dn.x_world()[1].inv_apply_force(&dn.f()[1]);
         assert!(ground.moment_about(opts.support_point).abs() < 1e-9, "a passive pin carries no moment");
         let mut f_ext = vec![Force::ZERO; old.nv()];
         f_ext[rr.old_body[1] - 1] = ground;

@@ -27,7 +27,7 @@
 //! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
 
 use crate::algorithms::kinematics::{poses, x_up_from};
-use crate::data::Data;
+use crate::data::{Data, Poses};
 use crate::error::{Error, Result, check_vec};
 use crate::joint::JointType;
 use crate::model::Model;
@@ -121,6 +121,8 @@ fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) 
         return false;
     };
     debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
+    // new poses from here (a refusal below leaves stale tokens stale: harmless)
+    let _ = data.new_poses();
     let (Some(x_up), Some(x_world)) = (tail_mut::<_, N>(&mut data.x_up), tail_mut::<_, N>(&mut data.x_world))
     else {
         return false;
@@ -479,37 +481,74 @@ fn entries_fixed<const N: usize>(h: &mut [Real], s: [&[Real]; 3], f: [&[Real]; 3
 }
 
 /// Selected rows of `H(q)` without forming the rest: `out` (rows.len() x nv) gets row `rows[k]`
-/// (a q index) in its row k. Each row costs O(n) after one O(n) pass for the composite inertias
-/// in world coordinates. Also leaves `data.i_c`, `data.s_world` (joint axes in world
-/// coordinates) and `data.f_world` (`I^c_i S_i` in world coordinates).
-pub fn crba_rows(
+/// (a q index) in its row k. Each row costs O(n) after one O(n) pass for the composite inertias.
+/// Returns what the rows are made of ([`Composites`]: per body, in world coordinates, the joint
+/// axis, the composite inertia and their product), with the poses it computed.
+pub fn crba_rows<'a>(
     model: &Model,
-    data: &mut Data,
+    data: &'a mut Data,
     q: &[Real],
     rows: &[usize],
     out: &mut DMatrix<Real>,
-) -> Result<()> {
+) -> Result<Composites<'a>> {
     let n = model.nv();
     check_vec("q", q, n)?;
     check_rows(n, rows, out)?;
     poses(model, data, q);
     rows_unchecked(model, data, rows, out);
-    Ok(())
+    Ok(Composites { data })
 }
 
-/// [`crba_rows`] at the poses already in `data` (after [`crate::forward_kinematics`] or
-/// [`crate::forward_kinematics_vel`] at the intended `q`; stale poses give another
-/// configuration's rows, silently): skips the joint sines and cosines and the poses.
-pub fn crba_rows_at_poses(
+/// [`crba_rows`] at the poses of the token `poses` (from [`crate::forward_kinematics`] or
+/// [`crate::forward_kinematics_vel`] at the intended `q`): skips the joint sines and cosines and
+/// the poses. A stale token is refused ([`Error::StalePoses`]).
+pub fn crba_rows_at_poses<'a>(
     model: &Model,
-    data: &mut Data,
+    data: &'a mut Data,
+    poses: Poses,
     rows: &[usize],
     out: &mut DMatrix<Real>,
-) -> Result<()> {
+) -> Result<Composites<'a>> {
+    data.check_poses(poses, "crba_rows_at_poses")?;
     let n = model.nv();
     check_rows(n, rows, out)?;
     rows_unchecked(model, data, rows, out);
-    Ok(())
+    Ok(Composites { data })
+}
+
+/// What the rows of [`crba_rows`] are made of, per body `i`, in world coordinates: the joint
+/// axis `S^w_i`, the composite inertia `I^c_i` of the subtree at `i`, and `F_i = I^c_i S^w_i`
+/// (so that `H_ij = S^w_i . F_j` for `i` an ancestor of `j`); with the `Data` they were computed
+/// in, whose poses (and velocities, after [`crate::forward_kinematics_vel`]) they are at.
+#[derive(Debug)]
+pub struct Composites<'a> {
+    data: &'a Data,
+}
+
+impl<'a> Composites<'a> {
+    /// The joint axis of body `i` in world coordinates.
+    #[inline]
+    pub fn axis_world(&self, i: usize) -> Motion {
+        self.data.s_world[i]
+    }
+
+    /// `F_i = I^c_i S^w_i`, world coordinates.
+    #[inline]
+    pub fn force_world(&self, i: usize) -> Force {
+        self.data.f_world[i]
+    }
+
+    /// The composite inertia of the subtree at body `i`, world coordinates.
+    #[inline]
+    pub fn composite_world(&self, i: usize) -> Inertia {
+        self.data.i_c[i].transform_to_parent(&self.data.x_world[i])
+    }
+
+    /// The `Data` the rows were computed in.
+    #[inline]
+    pub fn data(&self) -> &'a Data {
+        self.data
+    }
 }
 
 /// The output's size and the row indices of [`crba_rows`].

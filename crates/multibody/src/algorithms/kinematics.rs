@@ -11,27 +11,28 @@
 //!
 //! Cost: O(n) for poses, velocities and accelerations; O(depth) for one frame's Jacobian.
 
-use crate::data::Data;
+use crate::data::{Data, Poses};
 use crate::error::{Result, check_vec};
 use crate::joint::JointType;
 use crate::model::Model;
 use crate::spatial::{Motion, Real, Transform, trig};
 use nalgebra::DMatrix;
 
-/// Poses only: writes `x_up` and `x_world`.
-pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[Real]) -> Result<()> {
+/// Poses only: writes `x_up` and `x_world`; returns their token, for the functions that reuse
+/// them ([`crate::rnea_at_poses`], [`crate::crba_rows_at_poses`]).
+pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[Real]) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
     poses(model, data, q);
-    Ok(())
+    Ok(data.current_poses())
 }
 
 /// Poses and velocities: writes `x_up`, `x_world`, `v`.
-pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -> Result<()> {
+pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
     poses(model, data, q);
     velocities(model, data, qd);
-    Ok(())
+    Ok(data.current_poses())
 }
 
 /// Poses, velocities and accelerations (without gravity): writes `x_up`, `x_world`, `v`, `a`.
@@ -41,7 +42,7 @@ pub fn forward_kinematics_acc(
     q: &[Real],
     qd: &[Real],
     qdd: &[Real],
-) -> Result<()> {
+) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
     check_vec("qdd", qdd, model.nv())?;
@@ -56,7 +57,7 @@ pub fn forward_kinematics_acc(
         data.a[i] = data.x_up[i].apply_motion(&data.a[p]) + s * qdd[i - 1] + v.cross_motion(&vj);
         data.v[i] = v;
     }
-    Ok(())
+    Ok(data.current_poses())
 }
 
 #[inline]
@@ -84,6 +85,8 @@ pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
 /// `data.sin_q`, `data.cos_q` for every joint variable, in one vectorised pass.
 #[inline(always)]
 pub(crate) fn joint_sin_cos(data: &mut Data, q: &[Real]) {
+    // every computation of the poses from q starts here: the poses get a new stamp
+    let _ = data.new_poses();
     trig::sin_cos_slice(q, &mut data.sin_q, &mut data.cos_q);
 }
 

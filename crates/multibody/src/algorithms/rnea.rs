@@ -14,7 +14,7 @@
 //! with `qd = qdd = 0` and no external force.
 
 use crate::algorithms::kinematics::{joint_sin_cos, x_up_from};
-use crate::data::Data;
+use crate::data::{Data, Poses};
 use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
 use crate::spatial::{Force, Motion, Real};
@@ -184,19 +184,21 @@ pub fn rnea<'a>(
     Ok(&data.tau)
 }
 
-/// [`rnea`] at the poses already in `data`: for a caller that has just run an algorithm at the
-/// same `q` (forward kinematics, [`crate::crba_rows`], another RNEA) and wants several inverse
-/// dynamics at that configuration, as the balance controller does (RBDL's
+/// [`rnea`] at the poses of the token `poses` (from [`crate::forward_kinematics`] or
+/// [`crate::forward_kinematics_vel`] at the intended `q`): for a caller that wants several
+/// inverse dynamics at one configuration, as the balance controller does (RBDL's
 /// `update_kinematics = false`). Skips the joint sines and cosines and the poses, much of an
-/// RNEA at small n. The poses in `data` must be those of the intended `q`: stale poses give the
-/// inverse dynamics of another configuration, silently. Result in `data.tau`.
+/// RNEA at small n. A stale token (the poses computed again since, or another `Data`'s) is
+/// refused ([`Error::StalePoses`](crate::Error::StalePoses)). Result in `data.tau`.
 pub fn rnea_at_poses<'a>(
     model: &Model,
     data: &'a mut Data,
+    poses: Poses,
     qd: &[Real],
     qdd: &[Real],
     f_ext: ExternalForces,
 ) -> Result<&'a DVector<Real>> {
+    data.check_poses(poses, "rnea_at_poses")?;
     let n = model.nv();
     check_vec("qd", qd, n)?;
     check_vec("qdd", qdd, n)?;

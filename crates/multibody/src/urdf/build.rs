@@ -25,9 +25,9 @@ use super::{
     JointInfo, JointRole, LinkInfo, LoadOptions, LoopJointKind, PlanarLoopJoint, RawLoopJoint, Report, fmt3,
     joint_error, limits,
 };
+use crate::builder::{BASE, JointSpec, ModelBuilder};
 use crate::error::{Error, Result};
 use crate::geometry::{self, LinkShape, PlanarShape, Projector, RobotGeometry};
-use crate::builder::{BASE, JointSpec, ModelBuilder};
 use crate::joint::JointLimits;
 use crate::model::{LoopJointType, Model};
 use crate::spatial::{Inertia, Real, Transform};
