@@ -30,7 +30,7 @@ use crate::gains::PlantGains;
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
-use planar_multibody::{ExternalForces, Force, Real, rnea_at_poses};
+use planar_multibody::{Error as MbError, ExternalForces, Force, Location, Real, rnea_at_poses};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
 #[derive(Clone, Debug, PartialEq)]
@@ -64,7 +64,9 @@ impl Reference {
             return Err(Error::MappingSize { expected: n, rows: to.n(), cols: to.n() });
         }
         if self.y3.len() + 1 != n {
-            return Err(Error::SizeMismatch { what: "reference y3", expected: n - 1, got: self.y3.len() });
+            return Err(
+                MbError::SizeMismatch { what: "reference y3", expected: n - 1, got: self.y3.len() }.into()
+            );
         }
         let t = to.g_inv() * from.g();
         let old = |j: usize, d: usize| if j == 0 { self.y2[d] } else { self.y3[j - 1][d] };
@@ -98,7 +100,9 @@ impl Gains {
     /// whatever the gains), when Y1 or Y2 is not finite, or on a non-finite coefficient.
     pub fn from_polynomial(coeffs: [Real; 4], y1: Real, y2: Real) -> Result<Self> {
         if !(y1.is_finite() && y2.is_finite()) {
-            return Err(Error::NonFinite { what: "plant gains", location: format!("Y1 = {y1}, Y2 = {y2}") });
+            return Err(
+                MbError::NonFinite { what: "plant gains Y1, Y2", at: Location::Argument("state") }.into()
+            );
         }
         if y1 == 0.0 {
             // Y1 = -m c_y / D vanishes exactly when c_y does
@@ -469,17 +473,22 @@ impl Controller {
     pub fn step(&mut self, t: Real, q: &[Real], qd: &[Real], reference: &Reference) -> Result<&Output> {
         let na = self.system.n_actuated();
         if reference.y3.len() != na - 1 {
-            return Err(Error::SizeMismatch {
+            return Err(MbError::SizeMismatch {
                 what: "reference y3",
                 expected: na - 1,
                 got: reference.y3.len(),
-            });
+            }
+            .into());
         }
         if reference.y2.iter().chain(reference.y3.iter().flatten()).any(|x| !x.is_finite()) {
-            return Err(Error::NonFinite { what: "reference", location: "y2 or y3".into() });
+            return Err(MbError::NonFinite {
+                what: "reference (y2 or y3)",
+                at: Location::Argument("reference"),
+            }
+            .into());
         }
         if !t.is_finite() {
-            return Err(Error::NonFinite { what: "time", location: format!("{t}") });
+            return Err(MbError::NonFinite { what: "time", at: Location::Argument("t") }.into());
         }
         // 1. plant
         self.system.update(q, qd)?;
@@ -634,7 +643,7 @@ impl Controller {
     ) -> Result<()> {
         let n = self.system.nv();
         if tau.len() != n {
-            return Err(Error::SizeMismatch { what: "tau", expected: n, got: tau.len() });
+            return Err(MbError::SizeMismatch { what: "tau", expected: n, got: tau.len() }.into());
         }
         self.step(t, q, qd, reference)?;
         tau.copy_from_slice(&self.out.tau);

@@ -9,7 +9,8 @@ use planar_multibody::Real;
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum Error {
-    /// An error of the multibody engine (unknown name, size mismatch, non-finite input, ...).
+    /// An error of the multibody engine, and the input checks both crates share (a vector of the
+    /// wrong size, a non-finite value, an index out of range: [`planar_multibody::check`]).
     #[error(transparent)]
     Model(#[from] planar_multibody::Error),
     /// The support joint (the paper's joint 1) is not a revolute joint.
@@ -89,24 +90,6 @@ pub enum Error {
     SingularMapping {
         /// Estimate of 1 / cond_1(G) (0 for an exactly singular G).
         rcond: Real,
-    },
-    /// A NaN or infinite value in an input.
-    #[error("non-finite value in {what} at {location}")]
-    NonFinite {
-        /// The quantity.
-        what: &'static str,
-        /// Where: an index or a name.
-        location: String,
-    },
-    /// A vector of the wrong size.
-    #[error("{what}: expected length {expected}, got {got}")]
-    SizeMismatch {
-        /// The argument.
-        what: &'static str,
-        /// The length needed.
-        expected: usize,
-        /// The length given.
-        got: usize,
     },
     /// D (eq. 12) is zero: the balancing motion y2 has no velocity gain (eq. 23), so it cannot
     /// move the centre of mass horizontally and the robot cannot balance in this configuration.
@@ -207,14 +190,3 @@ impl Error {
 
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
-
-/// Checks that a slice has the expected length and only finite entries.
-pub(crate) fn check_vec(what: &'static str, v: &[Real], expected: usize) -> Result<()> {
-    if v.len() != expected {
-        return Err(Error::SizeMismatch { what, expected, got: v.len() });
-    }
-    if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-        return Err(Error::NonFinite { what, location: format!("index {i}") });
-    }
-    Ok(())
-}

@@ -20,8 +20,9 @@
 //!
 //! Cost: O(n) for the model quantities (no full H is formed), plus O(n_a^2) for the mapping.
 
-use crate::error::{Error, Result, check_vec};
+use crate::error::{Error, Result};
 use crate::system::BalanceSystem;
+use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::projection;
 use planar_multibody::{Inertia, Real, body_point_velocity, crba_rows_at_poses, forward_kinematics_vel};
 

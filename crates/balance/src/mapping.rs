@@ -14,7 +14,7 @@
 
 use crate::error::{Error, Result};
 use nalgebra::DMatrix;
-use planar_multibody::Real;
+use planar_multibody::{Location, Real};
 
 /// Smallest accepted reciprocal condition number of G.
 pub const MIN_RCOND: Real = 1e-12;
@@ -63,7 +63,12 @@ impl Mapping {
     /// order.
     pub fn single_joint(n_a: usize, k: usize) -> Result<Self> {
         if k >= n_a {
-            return Err(Error::SizeMismatch { what: "balancing joint index", expected: n_a, got: k });
+            return Err(planar_multibody::Error::IndexOutOfRange {
+                what: "balancing joint",
+                index: k,
+                len: n_a,
+            }
+            .into());
         }
         let mut g = DMatrix::zeros(n_a, n_a);
         g[(k, 0)] = 1.0;
@@ -103,7 +108,11 @@ impl Mapping {
             return Err(Error::MappingSize { expected: n, rows: g.nrows(), cols: g.ncols() });
         }
         if let Some(k) = g.iter().position(|x| !x.is_finite()) {
-            return Err(Error::NonFinite { what: "G", location: format!("row {}, column {}", k % n, k / n) });
+            return Err(planar_multibody::Error::NonFinite {
+                what: "G",
+                at: Location::Entry { row: k % n, col: k / n },
+            }
+            .into());
         }
         if n == 0 {
             return Err(Error::MappingSize { expected: 1, rows: 0, cols: 0 });
@@ -278,7 +287,7 @@ mod tests {
         assert!(matches!(Mapping::new(DMatrix::zeros(2, 3)), Err(Error::MappingSize { .. })));
         let mut nan = DMatrix::<Real>::identity(2, 2);
         nan[(1, 0)] = Real::NAN;
-        assert!(matches!(Mapping::new(nan), Err(Error::NonFinite { .. })));
+        assert!(matches!(Mapping::new(nan), Err(Error::Model(planar_multibody::Error::NonFinite { .. }))));
     }
 
     #[test]

@@ -328,9 +328,14 @@ impl BalanceSystem {
     /// `y = G^-1 q_a` for a full user state vector `q` (writes n_a values into `y`); for a
     /// looped mechanism `q_a` are the independent actuated joints.
     pub fn y_from_q(&self, q: &[Real], y: &mut [Real]) -> Result<()> {
-        crate::error::check_vec("q", q, self.nv())?;
+        planar_multibody::check::vector("q", q, self.nv())?;
         if y.len() != self.n_actuated() {
-            return Err(Error::SizeMismatch { what: "y", expected: self.n_actuated(), got: y.len() });
+            return Err(planar_multibody::Error::SizeMismatch {
+                what: "y",
+                expected: self.n_actuated(),
+                got: y.len(),
+            }
+            .into());
         }
         let qa: Vec<Real> = self.actuated_indices().iter().map(|&i| q[i]).collect();
         self.mapping.y_from_qa(&qa, y);

@@ -69,7 +69,10 @@ fn mapping_errors() {
         Err(Error::SingularMapping { .. })
     ));
     assert!(matches!(Mapping::from_rows(&[vec![1.0, 1.0], vec![2.0]]), Err(Error::MappingSize { .. })));
-    assert!(matches!(Mapping::single_joint(2, 2), Err(Error::SizeMismatch { .. })));
+    assert!(matches!(
+        Mapping::single_joint(2, 2),
+        Err(Error::Model(planar_multibody::Error::IndexOutOfRange { index: 2, len: 2, .. }))
+    ));
     let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
     let singular = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, 1.0, 1e-17]);
     assert!(matches!(sys.set_mapping(&singular), Err(Error::SingularMapping { .. })));
@@ -81,26 +84,23 @@ fn mapping_errors() {
 fn state_errors() {
     let model = models::triple_pendulum();
     let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
-    assert!(matches!(
-        sys.update(&[0.0; 2], &[0.0; 3]),
-        Err(Error::Model(_)) | Err(Error::SizeMismatch { .. })
-    ));
-    assert!(matches!(
-        sys.update(&[0.0, Real::NAN, 0.0], &[0.0; 3]),
-        Err(Error::Model(_)) | Err(Error::NonFinite { .. })
-    ));
+    assert!(matches!(sys.update(&[0.0; 2], &[0.0; 3]), Err(Error::Model(_))));
+    assert!(matches!(sys.update(&[0.0, Real::NAN, 0.0], &[0.0; 3]), Err(Error::Model(_))));
     let mut ctrl = Controller::new(sys, Settings::default()).unwrap();
     assert!(matches!(
         ctrl.step(0.0, &[0.0; 3], &[0.0; 3], &Reference::zero(3)),
-        Err(Error::SizeMismatch { .. })
+        Err(Error::Model(planar_multibody::Error::SizeMismatch { .. }))
     ));
     let mut r = Reference::zero(2);
     r.y2[3] = Real::INFINITY;
-    assert!(matches!(ctrl.step(0.0, &[0.0; 3], &[0.0; 3], &r), Err(Error::NonFinite { .. })));
+    assert!(matches!(
+        ctrl.step(0.0, &[0.0; 3], &[0.0; 3], &r),
+        Err(Error::Model(planar_multibody::Error::NonFinite { .. }))
+    ));
     let mut tau = [0.0; 2];
     assert!(matches!(
         ctrl.control(0.0, &[0.0; 3], &[0.0; 3], &Reference::zero(2), &mut tau),
-        Err(Error::SizeMismatch { .. })
+        Err(Error::Model(planar_multibody::Error::SizeMismatch { .. }))
     ));
 }
 
@@ -195,7 +195,10 @@ fn setting_errors() {
     let e = Gains::repeated_pole(7.0, 0.0, -1.4).unwrap_err();
     assert!(matches!(e, Error::ZeroY1 { y1, cy } if y1 == 0.0 && cy == 0.0), "{e}");
     assert!(!e.to_string().contains("NaN"), "{e}");
-    assert!(matches!(Gains::repeated_pole(7.0, Real::NAN, -1.4), Err(Error::NonFinite { .. })));
+    assert!(matches!(
+        Gains::repeated_pole(7.0, Real::NAN, -1.4),
+        Err(Error::Model(planar_multibody::Error::NonFinite { .. }))
+    ));
     assert!(matches!(
         Gains::from_polynomial([1.0, 2.0, Real::INFINITY, 1.0], 26.0, -1.4),
         Err(Error::InvalidPoles { .. })

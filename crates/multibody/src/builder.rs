@@ -7,7 +7,7 @@
 //! descendants do not already move) and computes the model's [`Topology`](crate::model::Topology).
 //! The builder sits above the model and below nothing: it uses no algorithm.
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Location, Result};
 use crate::joint::{JointLimits, JointType};
 use crate::model::{Coupling, Frame, LoopJoint, LoopJointType, Model, Topology};
 use crate::spatial::{ArticulatedInertia, Inertia, Real, Transform};
@@ -305,7 +305,7 @@ impl ModelBuilder {
             return Err(Error::DuplicateName { kind: "frame", name: name.to_string() });
         }
         if !frame_x_link.is_finite() {
-            return Err(Error::NonFinite { what: "frame placement", location: name.to_string() });
+            return Err(Error::NonFinite { what: "frame placement", at: Location::Frame(name.to_string()) });
         }
         if let Some(norm) = not_a_rotation(&frame_x_link) {
             return Err(Error::InvalidFrame {
@@ -352,7 +352,7 @@ impl ModelBuilder {
         if !frame_a.is_finite() || !frame_b.is_finite() {
             return Err(Error::NonFinite {
                 what: "loop joint frame",
-                location: format!("loop joint `{name}`"),
+                at: Location::LoopJoint(name.to_string()),
             });
         }
         let bad =
@@ -366,7 +366,7 @@ impl ModelBuilder {
                 if !n.is_finite() {
                     return Err(Error::NonFinite {
                         what: "loop joint axis",
-                        location: format!("loop joint `{name}`"),
+                        at: Location::LoopJoint(name.to_string()),
                     });
                 }
                 if n < 1e-12 {
@@ -441,7 +441,7 @@ impl ModelBuilder {
             });
         }
         if !multiplier.is_finite() || !offset.is_finite() {
-            return Err(Error::NonFinite { what: "coupling", location: format!("joint `{joint}`") });
+            return Err(Error::NonFinite { what: "coupling", at: Location::Joint(joint.to_string()) });
         }
         if !self.coupled.insert(j) {
             return Err(Error::DuplicateName { kind: "coupling", name: joint.to_string() });
@@ -543,7 +543,10 @@ impl ModelBuilder {
     /// inertias by `factor^2`), as a uniformly larger or smaller robot of the same masses.
     pub fn scale_lengths(&mut self, factor: Real) -> Result<&mut Self> {
         if !(factor.is_finite() && factor > 0.0) {
-            return Err(Error::NonFinite { what: "length scale", location: format!("factor {factor}") });
+            return Err(Error::InvalidOption {
+                option: "length scale".into(),
+                reason: format!("must be positive and finite, got {factor}"),
+            });
         }
         let m = &mut self.model;
         for x in m.x_tree.iter_mut() {
@@ -638,7 +641,7 @@ impl ModelBuilder {
         let mut m = self.model.clone();
         m.refresh_topology();
         if !(m.gravity[0].is_finite() && m.gravity[1].is_finite()) {
-            return Err(Error::NonFinite { what: "gravity", location: "model".into() });
+            return Err(Error::NonFinite { what: "gravity", at: Location::Model });
         }
         check_subtree_masses(&m)?;
         check_independent_motions(&m)?;
@@ -765,7 +768,7 @@ fn check_inertia(body: &str, i: &Inertia) -> Result<()> {
     let bad =
         |reason: &str| Err(Error::InvalidInertia { body: body.to_string(), reason: reason.to_string() });
     if !i.is_finite() {
-        return Err(Error::NonFinite { what: "inertia", location: format!("body `{body}`") });
+        return Err(Error::NonFinite { what: "inertia", at: Location::Body(body.to_string()) });
     }
     if i.m < 0.0 {
         return bad(&format!("negative mass {}", i.m));
@@ -790,7 +793,7 @@ fn not_a_rotation(x: &Transform) -> Option<Real> {
 fn check_joint(j: &mut JointSpec) -> Result<()> {
     let bad = |reason: String| Err(Error::InvalidJoint { joint: j.name.clone(), reason });
     if !j.origin.is_finite() {
-        return Err(Error::NonFinite { what: "joint origin", location: format!("joint `{}`", j.name) });
+        return Err(Error::NonFinite { what: "joint origin", at: Location::Joint(j.name.clone()) });
     }
     if let Some(norm) = not_a_rotation(&j.origin) {
         return bad(format!("origin is not a rigid transform (c^2 + s^2 = {norm}, not 1)"));
@@ -798,7 +801,7 @@ fn check_joint(j: &mut JointSpec) -> Result<()> {
     if let Some(JointType::Prismatic { axis }) = j.kind {
         let n = (axis[0] * axis[0] + axis[1] * axis[1]).sqrt();
         if !n.is_finite() {
-            return Err(Error::NonFinite { what: "joint axis", location: format!("joint `{}`", j.name) });
+            return Err(Error::NonFinite { what: "joint axis", at: Location::Joint(j.name.clone()) });
         }
         if n < 1e-12 {
             return bad("zero-length prismatic axis".into());
@@ -807,7 +810,7 @@ fn check_joint(j: &mut JointSpec) -> Result<()> {
     }
     let l = j.limits;
     if l.lower.is_nan() || l.upper.is_nan() || l.velocity.is_nan() || l.effort.is_nan() {
-        return Err(Error::NonFinite { what: "joint limits", location: format!("joint `{}`", j.name) });
+        return Err(Error::NonFinite { what: "joint limits", at: Location::Joint(j.name.clone()) });
     }
     if l.lower > l.upper {
         return bad(format!("lower limit {} above upper limit {}", l.lower, l.upper));
@@ -820,10 +823,7 @@ fn check_joint(j: &mut JointSpec) -> Result<()> {
     }
     for (what, v) in [("damping", j.damping), ("armature", j.armature), ("friction", j.friction)] {
         if !v.is_finite() {
-            return Err(Error::NonFinite {
-                what: "joint parameter",
-                location: format!("joint `{}` {what}", j.name),
-            });
+            return Err(Error::NonFinite { what, at: Location::Joint(j.name.clone()) });
         }
         if v < 0.0 {
             return bad(format!("negative {what} {v}"));

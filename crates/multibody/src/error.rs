@@ -50,12 +50,30 @@ pub enum Error {
         what: &'static str,
     },
     /// A NaN or infinite value in a model parameter or an input.
-    #[error("non-finite value in {what} at {location}")]
+    #[error("non-finite value in {what} at {at}")]
     NonFinite {
         /// The quantity ("q", "joint origin", "gravity", ...).
         what: &'static str,
-        /// Where: an index or a name.
-        location: String,
+        /// Where.
+        at: Location,
+    },
+    /// An index past the end of what it indexes (a row of H, a frame, a body).
+    #[error("{what}: index {index} is out of range (there are {len})")]
+    IndexOutOfRange {
+        /// What is indexed.
+        what: &'static str,
+        /// The index given.
+        index: usize,
+        /// How many there are.
+        len: usize,
+    },
+    /// A time step that is not a positive, finite number of seconds.
+    #[error("{what}: the time step must be positive and finite, got {value}")]
+    NonPositiveStep {
+        /// Whose step.
+        what: &'static str,
+        /// The value given.
+        value: Real,
     },
     /// A vector or matrix of the wrong size.
     #[error("{what}: expected length {expected}, got {got}")]
@@ -203,12 +221,13 @@ pub enum Error {
         tolerance: Real,
     },
     /// An I/O failure while writing or reading a file.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file.
         path: String,
-        /// The system's message.
-        message: String,
+        /// The system's error.
+        #[source]
+        source: IoSource,
     },
     /// Several joints whose subtrees have no mass (or no rotational inertia about a revolute
     /// axis), all reported at once; [`Error::ZeroMassSubtree`] is the same for a single joint.
@@ -318,23 +337,91 @@ fn zero_mass_message(mass: &[String], rotational: &[String]) -> String {
     format!("{}, so the inertia matrix is singular", parts.join("; "))
 }
 
+/// Where a bad value is: an entry of an argument, or a named part of the model.
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum Location {
+    /// Entry `i` of a vector argument (for a vector over the joints, the q index).
+    Index(usize),
+    /// Entry `(row, col)` of a matrix argument.
+    Entry {
+        /// The row.
+        row: usize,
+        /// The column.
+        col: usize,
+    },
+    /// A joint, by name.
+    Joint(String),
+    /// A body, by name.
+    Body(String),
+    /// A link (a body or a link welded to one), by name.
+    Link(String),
+    /// A frame, by name.
+    Frame(String),
+    /// A loop joint, by name.
+    LoopJoint(String),
+    /// The model as a whole (its gravity, say).
+    Model,
+    /// An argument of a function, by name.
+    Argument(&'static str),
+}
+
+impl std::fmt::Display for Location {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Location::Index(i) => write!(f, "index {i}"),
+            Location::Entry { row, col } => write!(f, "row {row}, column {col}"),
+            Location::Joint(n) => write!(f, "joint `{n}`"),
+            Location::Body(n) => write!(f, "body `{n}`"),
+            Location::Link(n) => write!(f, "link `{n}`"),
+            Location::Frame(n) => write!(f, "frame `{n}`"),
+            Location::LoopJoint(n) => write!(f, "loop joint `{n}`"),
+            Location::Model => write!(f, "the model"),
+            Location::Argument(n) => write!(f, "argument `{n}`"),
+        }
+    }
+}
+
+/// The system's error behind [`Error::Io`], shared so that the error stays `Clone`; two are
+/// equal when their kinds and messages are.
+#[derive(Debug, Clone)]
+pub struct IoSource(pub std::sync::Arc<std::io::Error>);
+
+impl From<std::io::Error> for IoSource {
+    fn from(e: std::io::Error) -> Self {
+        IoSource(std::sync::Arc::new(e))
+    }
+}
+
+impl PartialEq for IoSource {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.kind() == other.0.kind() && self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl std::fmt::Display for IoSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for IoSource {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&*self.0)
+    }
+}
+
+impl Error {
+    /// An I/O error on `path`.
+    pub fn io(path: impl std::fmt::Display, source: std::io::Error) -> Self {
+        Error::Io { path: path.to_string(), source: source.into() }
+    }
+}
+
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// Another name for [`Error`], for the errors of building or loading a model.
 pub type ModelError = Error;
 
-/// Checks that a slice has the model's length and only finite entries.
-#[inline]
-pub(crate) fn check_vec(what: &'static str, v: &[Real], expected: usize) -> Result<()> {
-    if v.len() != expected {
-        return Err(Error::SizeMismatch { what, expected, got: v.len() });
-    }
-    // the test without the index (which the error alone needs: a loop that keeps it for the
-    // message kept it in memory on every element)
-    if v.iter().all(|x| x.is_finite()) {
-        return Ok(());
-    }
-    let i = v.iter().position(|x| !x.is_finite()).unwrap_or_default();
-    Err(Error::NonFinite { what, location: format!("index {i}") })
-}
+pub(crate) use crate::check::vector as check_vec;

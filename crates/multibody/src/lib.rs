@@ -20,6 +20,7 @@
 
 pub mod algorithms;
 pub mod builder;
+pub mod check;
 pub mod data;
 pub mod error;
 #[cfg(feature = "geometry")]
@@ -49,7 +50,7 @@ pub use algorithms::momentum::{
 pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, rnea_at_poses};
 pub use builder::{BASE, JointSpec, ModelBuilder};
 pub use data::{Data, Poses};
-pub use error::{Error, ModelError, Result};
+pub use error::{Error, IoSource, Location, ModelError, Result};
 pub use joint::{JointLimits, JointType};
 pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};
 pub use model::{Coupling, Frame, LoopJoint, LoopJointType, Model};

@@ -26,7 +26,7 @@
 //!
 //! Cost: O(n).
 
-use crate::error::{Error, Result};
+use crate::error::{Error, Location, Result};
 use crate::joint::{JointLimits, JointType};
 use crate::model::{Frame, Model};
 
@@ -81,11 +81,11 @@ pub struct Rerooted {
 /// revolute support joint at `contact` (in the link's coordinates).
 pub fn reroot(model: &Model, stance: &str, contact: [Real; 2], options: &RerootOptions) -> Result<Rerooted> {
     if !(contact[0].is_finite() && contact[1].is_finite()) {
-        return Err(Error::NonFinite { what: "contact point", location: format!("link `{stance}`") });
+        return Err(Error::NonFinite { what: "contact point", at: Location::Link(stance.to_string()) });
     }
     let sp = options.support_point;
     if !(sp[0].is_finite() && sp[1].is_finite()) {
-        return Err(Error::NonFinite { what: "support point", location: "reroot options".into() });
+        return Err(Error::NonFinite { what: "support point", at: Location::Argument("reroot options") });
     }
     // 1. the stance body and the contact in its coordinates
     let (s, link_x_body) = match model.body_id(stance) {

@@ -256,7 +256,7 @@ impl Simulator {
         }
         let h = self.options.dt;
         if !(h > 0.0 && h.is_finite()) {
-            return Err(Error::NonFinite { what: "time step", location: format!("dt = {h}") });
+            return Err(Error::NonPositiveStep { what: "time step", value: h });
         }
         match self.options.integrator {
             Integrator::SemiImplicitEuler => {
@@ -361,7 +361,7 @@ impl Trace {
 
     /// Writes the CSV file at `path`.
     pub fn save_csv(&self, path: &std::path::Path) -> Result<()> {
-        let io = |e: std::io::Error| Error::Io { path: path.display().to_string(), message: e.to_string() };
+        let io = |e: std::io::Error| Error::io(path.display(), e);
         let f = std::fs::File::create(path).map_err(io)?;
         self.write_csv(std::io::BufWriter::new(f)).map_err(io)
     }
@@ -387,7 +387,7 @@ where
     check_vec("q0", q0, n)?;
     check_vec("qd0", qd0, n)?;
     if !(options.dt > 0.0 && options.dt.is_finite()) {
-        return Err(Error::NonFinite { what: "time step", location: format!("dt = {}", options.dt) });
+        return Err(Error::NonPositiveStep { what: "time step", value: options.dt });
     }
     if let Some(f) = f_ext {
         ExternalForces::World(f).check(n)?;

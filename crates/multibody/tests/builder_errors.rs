@@ -100,7 +100,7 @@ fn nan_or_inf_in_joints_and_gravity() {
             Inertia::point_mass(1.0, [1.0, 0.0]),
         )
         .unwrap_err();
-    assert!(matches!(e, Error::NonFinite { what: "joint parameter", .. }), "{e}");
+    assert!(matches!(e, Error::NonFinite { what: "damping" | "armature" | "friction", .. }), "{e}");
     let e = b
         .add_body(
             "x",
@@ -160,7 +160,7 @@ fn prismatic_axis_non_finite_or_zero() {
     for axis in [[f64::NAN, 1.0], [0.0, f64::INFINITY], [f64::NEG_INFINITY, 0.0]] {
         let mut b = base();
         let e = b.add_body("x", "a", JointSpec::prismatic("jx", axis), point()).unwrap_err();
-        assert_eq!(e, Error::NonFinite { what: "joint axis", location: "joint `jx`".into() }, "{axis:?}");
+        assert_eq!(e, Error::NonFinite { what: "joint axis", at: Location::Joint("jx".into()) }, "{axis:?}");
     }
     let mut b = base();
     b.add_body("x", "a", JointSpec::prismatic("jx", [3.0, -4.0]), point()).unwrap();
@@ -181,7 +181,11 @@ fn joint_limits_nan_or_impossible() {
     ] {
         let mut b = base();
         let e = b.add_body("x", "a", spec.clone(), point()).unwrap_err();
-        assert_eq!(e, Error::NonFinite { what: "joint limits", location: "joint `jx`".into() }, "{spec:?}");
+        assert_eq!(
+            e,
+            Error::NonFinite { what: "joint limits", at: Location::Joint("jx".into()) },
+            "{spec:?}"
+        );
     }
     for (spec, why) in [
         (JointSpec::revolute("jx").position_limits(f64::INFINITY, f64::INFINITY), "no position"),
@@ -222,11 +226,7 @@ fn joint_parameters_nan_inf_or_negative() {
         for v in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             let mut b = base();
             let e = b.add_body("x", "a", set(JointSpec::revolute("jx"), v), point()).unwrap_err();
-            assert_eq!(
-                e,
-                Error::NonFinite { what: "joint parameter", location: format!("joint `jx` {what}") },
-                "{what} = {v}"
-            );
+            assert_eq!(e, Error::NonFinite { what, at: Location::Joint("jx".into()) }, "{what} = {v}");
         }
         let mut b = base();
         let e = b.add_body("x", "a", set(JointSpec::revolute("jx"), -0.5), point()).unwrap_err();
@@ -248,7 +248,7 @@ fn joint_origin_non_finite_or_not_rigid() {
     ] {
         let mut b = base();
         let e = b.add_body("x", "a", spec, point()).unwrap_err();
-        assert_eq!(e, Error::NonFinite { what: "joint origin", location: "joint `jx`".into() });
+        assert_eq!(e, Error::NonFinite { what: "joint origin", at: Location::Joint("jx".into()) });
     }
     let mut spec = JointSpec::revolute("jx");
     spec.origin = Transform { c: 2.0, s: 0.0, r: [0.0, 0.0] };
@@ -267,7 +267,7 @@ fn frame_errors() {
     let mut b = base();
     for x in [Transform::new(f64::NAN, [0.0, 0.0]), Transform::translation([0.0, f64::NEG_INFINITY])] {
         let e = b.add_frame("f", "a", x).unwrap_err();
-        assert_eq!(e, Error::NonFinite { what: "frame placement", location: "f".into() });
+        assert_eq!(e, Error::NonFinite { what: "frame placement", at: Location::Frame("f".into()) });
     }
     let e = b.add_frame("f", "a", Transform { c: 0.0, s: 0.0, r: [0.1, 0.0] }).unwrap_err();
     assert!(matches!(&e, Error::InvalidFrame { frame, .. } if frame == "f"), "{e}");
@@ -299,11 +299,11 @@ fn inertia_non_finite_anywhere() {
         {
             let mut b = base();
             let e = b.add_body("x", "a", spec, i).unwrap_err();
-            assert_eq!(e, Error::NonFinite { what: "inertia", location: "body `x`".into() }, "{i:?}");
+            assert_eq!(e, Error::NonFinite { what: "inertia", at: Location::Body("x".into()) }, "{i:?}");
         }
         let mut b = ModelBuilder::new();
         let e = b.add_floating_base("torso", "world", i).unwrap_err();
-        assert_eq!(e, Error::NonFinite { what: "inertia", location: "body `torso`".into() });
+        assert_eq!(e, Error::NonFinite { what: "inertia", at: Location::Body("torso".into()) });
     }
     // negative mass on a welded link; a first moment without mass; i_o below m |c|^2
     for (i, why) in [
@@ -326,7 +326,7 @@ fn gravity_non_finite() {
     for g in [[f64::INFINITY, 0.0], [0.0, f64::NEG_INFINITY], [f64::NAN, -9.81]] {
         let mut b = base();
         b.gravity(g);
-        assert_eq!(b.build().unwrap_err(), Error::NonFinite { what: "gravity", location: "model".into() });
+        assert_eq!(b.build().unwrap_err(), Error::NonFinite { what: "gravity", at: Location::Model });
     }
 }
 
@@ -363,7 +363,7 @@ fn messages_name_what_and_where() {
     let e = b.add_body("x", "nope", JointSpec::revolute("jx"), point()).unwrap_err();
     assert_eq!(e.to_string(), "body `x`: unknown parent `nope`");
     let e = b.add_body("x", "a", JointSpec::revolute("jx").damping(f64::NAN), point()).unwrap_err();
-    assert_eq!(e.to_string(), "non-finite value in joint parameter at joint `jx` damping");
+    assert_eq!(e.to_string(), "non-finite value in damping at joint `jx`");
     b.add_body("z", "a", JointSpec::revolute("jz"), Inertia::ZERO).unwrap();
     let e = b.build().unwrap_err();
     assert!(e.to_string().starts_with("joint `jz`: the subtree it moves has zero mass"), "{e}");

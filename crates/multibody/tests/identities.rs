@@ -449,7 +449,7 @@ fn composite_inertias_are_kept_in_data() {
         ));
         assert!(matches!(
             crba_rows(&model, &mut data, &q, &[nv], &mut rows),
-            Err(Error::SizeMismatch { .. })
+            Err(Error::IndexOutOfRange { what: "crba_rows row", index, len }) if index == nv && len == nv
         ));
     }
 }

@@ -686,9 +686,9 @@ fn bad_inputs_give_typed_errors() {
     let mut data = Data::new(&model);
     let mut stops = LimitStops::new(&model);
     let e = stops.apply(&model, &mut data, 0.0, &mut [f64::NAN], &mut [0.0]).unwrap_err();
-    assert_eq!(e, Error::NonFinite { what: "q", location: "index 0".into() });
+    assert_eq!(e, Error::NonFinite { what: "q", at: Location::Index(0) });
     let e = stops.apply(&model, &mut data, 0.0, &mut [0.0], &mut [f64::INFINITY]).unwrap_err();
-    assert_eq!(e, Error::NonFinite { what: "qd", location: "index 0".into() });
+    assert_eq!(e, Error::NonFinite { what: "qd", at: Location::Index(0) });
     let e = stops.apply(&model, &mut data, 0.0, &mut [0.0, 1.0], &mut [0.0]).unwrap_err();
     assert_eq!(e, Error::SizeMismatch { what: "q", expected: 1, got: 2 });
     let other = models::double_pendulum();

@@ -350,7 +350,7 @@ fn step_checks_its_inputs() {
     assert_eq!(e, Error::SizeMismatch { what: "q", expected: 3, got: 2 });
     qd[1] = f64::NAN;
     let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap_err();
-    assert_eq!(e, Error::NonFinite { what: "qd", location: "index 1".into() });
+    assert_eq!(e, Error::NonFinite { what: "qd", at: Location::Index(1) });
     qd[1] = 0.0;
     let f = [Force::ZERO; 2];
     let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, Some(&f)).unwrap_err();
@@ -360,7 +360,7 @@ fn step_checks_its_inputs() {
     assert!(matches!(e, Error::SizeMismatch { .. }), "{e}");
     sim.options.dt = f64::NAN;
     let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap_err();
-    assert!(matches!(e, Error::NonFinite { what: "time step", .. }), "{e}");
+    assert!(matches!(e, Error::NonPositiveStep { what: "time step", .. }), "{e}");
     sim.options.dt = 1e-3;
     sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap();
     assert!(q != [0.1; 3] && qd.iter().all(|x| x.abs() > 0.0), "the tilted pendulum starts to fall: {q:?}");

@@ -561,7 +561,7 @@ fn check_rows(n: usize, rows: &[usize], out: &DMatrix<Real>) -> Result<()> {
         });
     }
     if let Some(&r) = rows.iter().find(|&&r| r >= n) {
-        return Err(Error::SizeMismatch { what: "crba_rows row index", expected: n, got: r });
+        return Err(Error::IndexOutOfRange { what: "crba_rows row", index: r, len: n });
     }
     Ok(())
 }
@@ -726,9 +726,8 @@ mod tests {
                         let mut q = q.clone();
                         q[k] = bad;
                         let e = crba(&model, &mut data, &q).unwrap_err();
-                        let at = format!("index {k}");
                         assert!(
-                            matches!(&e, Error::NonFinite { what: "q", location } if *location == at),
+                            matches!(&e, Error::NonFinite { what: "q", at: crate::Location::Index(i) } if *i == k),
                             "n {n}: {e}"
                         );
                     }

@@ -15,7 +15,7 @@
 
 use crate::algorithms::kinematics::{joint_sin_cos, x_up_from};
 use crate::data::{Data, Poses};
-use crate::error::{Error, Result, check_vec};
+use crate::error::{Error, Location, Result, check_vec};
 use crate::model::Model;
 use crate::spatial::{Force, Motion, Real};
 use nalgebra::DVector;
@@ -42,7 +42,7 @@ impl ExternalForces<'_> {
             return Err(Error::SizeMismatch { what: "external forces", expected: nv, got: f.len() });
         }
         if let Some(i) = f.iter().position(|x| !x.is_finite()) {
-            return Err(Error::NonFinite { what: "external force", location: format!("body {}", i + 1) });
+            return Err(Error::NonFinite { what: "external force", at: Location::Index(i) });
         }
         Ok(())
     }

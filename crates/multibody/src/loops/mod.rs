@@ -223,10 +223,10 @@ impl LoopData {
         if let Independent::Joints(ref v) = independent {
             for &j in v {
                 if j >= model.nv() {
-                    return Err(Error::SizeMismatch {
-                        what: "independent coordinate index",
-                        expected: model.nv(),
-                        got: j,
+                    return Err(Error::IndexOutOfRange {
+                        what: "independent coordinate",
+                        index: j,
+                        len: model.nv(),
                     });
                 }
             }

@@ -301,7 +301,7 @@ where
     crate::error::check_vec("q0", q0, n)?;
     crate::error::check_vec("qd0", qd0, n)?;
     if !(options.dt > 0.0 && options.dt.is_finite()) {
-        return Err(Error::NonFinite { what: "time step", location: format!("dt = {}", options.dt) });
+        return Err(Error::NonPositiveStep { what: "time step", value: options.dt });
     }
     LimitStops::check_inside(model, options.limits, q0, qd0)?;
     let mut sim = LoopSimulator::new(model, options);

@@ -39,7 +39,7 @@ fn too_large(file: &str, bytes: &[u8], cap: u64) -> Error {
 
 /// Reads a URDF file of at most `cap` bytes as UTF-8 text.
 pub(crate) fn read_capped(path: &Path, file: &str, cap: u64) -> Result<String> {
-    let io = |e: std::io::Error| Error::Io { path: file.to_string(), message: e.to_string() };
+    let io = |e: std::io::Error| Error::io(file, e);
     let f = std::fs::File::open(path).map_err(io)?;
     let mut bytes = Vec::new();
     f.take(cap.saturating_add(1)).read_to_end(&mut bytes).map_err(io)?;
