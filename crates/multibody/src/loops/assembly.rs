@@ -11,7 +11,8 @@
 //! 1. `phi`, `K` at the guess; choose the partition if none (the guess's best z);
 //! 2. while `max |phi| > tol`: form `A = K_z^T K_z + mu diag`, `b = -K_z^T phi`; Cholesky
 //!    solve; try `z + dz`; accept if `|phi|` decreased (then `mu /= 4`), else undo and
-//!    `mu = max(4 mu, 1e-9)` (relative to the diagonal);
+//!    `mu = max(4 mu, 1e-9)` (relative to the diagonal); the minimum-norm projection below runs
+//!    the same loop with its own step;
 //! 3. stop with [`Error::LoopNotClosed`] (naming the loop joint with the largest residual)
 //!    after `max_iterations` or when `mu` grows past `1e10`.
 //!
@@ -99,28 +100,53 @@ fn assemble_with_current(
     options: &AssemblyOptions,
     temporary_partition: bool,
 ) -> Result<usize> {
-    // when the partition was made only for this call, its z must be kept in a local copy:
-    // re-partitioning below would otherwise change it
+    // when the partition was made only for this call, it is dropped at the end: re-partitioning
+    // inside the loop would otherwise change z
+    let r = levenberg_marquardt(model, ld, q, options, Step::Held);
+    if temporary_partition {
+        ld.partition_valid = false;
+    }
+    r
+}
+
+/// The two Gauss-Newton steps of position assembly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Step {
+    /// The dependent coordinates z only, the independent ones held:
+    /// `(K_z^T K_z + mu D) dz = -K_z^T phi` (size `nz`).
+    Held,
+    /// All coordinates, the minimum-norm step `dq = -K^T (K K^T + mu D)^-1 phi` (size `m`);
+    /// a small floor on the damping keeps redundant rows (singular `K K^T`) solvable.
+    MinimumNorm,
+}
+
+/// Levenberg-Marquardt on `phi(q) = 0` with the step `step`, from the residual and K at `q`
+/// (in `ld`): the loop of the module's listing, steps 2 and 3.
+fn levenberg_marquardt(
+    model: &Model,
+    ld: &mut LoopData,
+    q: &mut [Real],
+    options: &AssemblyOptions,
+    step: Step,
+) -> Result<usize> {
     let m = ld.rows;
-    let nz = ld.z_idx.len();
-    if ld.jtj.nrows() < nz {
-        ld.jtj = nalgebra::DMatrix::zeros(nz, nz);
+    let n = model.nv();
+    let size = match step {
+        Step::Held => ld.z_idx.len(),
+        Step::MinimumNorm => m,
+    };
+    if ld.jtj.nrows() < size {
+        ld.jtj = nalgebra::DMatrix::zeros(size, size);
     }
     let mut err2 = sq_norm(&ld.residual);
-    let mut mu = 0.0;
+    let mut mu: Real = 0.0;
     let mut it = 0;
     loop {
         let (rmax, row) = max_abs_row(ld);
         if rmax <= options.tol {
-            if temporary_partition {
-                ld.partition_valid = false;
-            }
             return Ok(it);
         }
         if it >= options.max_iterations || mu > 1e10 || !rmax.is_finite() {
-            if temporary_partition {
-                ld.partition_valid = false;
-            }
             return Err(Error::LoopNotClosed {
                 loop_joint: constraint_name(model, ld.row_owner[row]),
                 residual: rmax,
@@ -128,34 +154,42 @@ fn assemble_with_current(
             });
         }
         it += 1;
-        // normal equations on the dependent columns
-        for a in 0..nz {
-            let za = ld.z_idx[a];
-            let mut b = 0.0;
-            for i in 0..m {
-                b -= ld.k_mat[(i, za)] * ld.residual[i];
-            }
-            ld.tmp_n[a] = b;
-            for c in 0..=a {
-                let zc = ld.z_idx[c];
-                let mut s = 0.0;
-                for i in 0..m {
-                    s += ld.k_mat[(i, za)] * ld.k_mat[(i, zc)];
+        normal_equations(ld, step, n);
+        let scale = (0..size).map(|a| ld.jtj[(a, a)]).fold(0.0, Real::max);
+        let pivot_tol = match step {
+            Step::Held => {
+                for a in 0..size {
+                    ld.jtj[(a, a)] += mu * ld.jtj[(a, a)].max(1e-12 * scale);
                 }
-                ld.jtj[(a, c)] = s;
-                ld.jtj[(c, a)] = s;
+                1e-15
             }
-        }
-        let scale = (0..nz).map(|a| ld.jtj[(a, a)]).fold(0.0, Real::max);
-        for a in 0..nz {
-            ld.jtj[(a, a)] += mu * ld.jtj[(a, a)].max(1e-12 * scale);
-        }
-        let solved = chol_factor(&mut ld.jtj, nz, 1e-15).is_ok();
-        if solved {
-            chol_solve(&ld.jtj, nz, &mut ld.tmp_n);
+            Step::MinimumNorm => {
+                let floor = if mu > 0.0 { mu } else { 1e-14 };
+                for a in 0..size {
+                    ld.jtj[(a, a)] += floor * ld.jtj[(a, a)].max(1e-12 * scale).max(Real::MIN_POSITIVE);
+                }
+                1e-300
+            }
+        };
+        if chol_factor(&mut ld.jtj, size, pivot_tol).is_ok() {
             ld.q_save.copy_from_slice(q);
-            for a in 0..nz {
-                q[ld.z_idx[a]] += ld.tmp_n[a];
+            match step {
+                Step::Held => {
+                    chol_solve(&ld.jtj, size, &mut ld.tmp_n);
+                    for a in 0..size {
+                        q[ld.z_idx[a]] += ld.tmp_n[a];
+                    }
+                }
+                Step::MinimumNorm => {
+                    chol_solve(&ld.jtj, size, &mut ld.tmp_m[..m]);
+                    for j in 0..n {
+                        let mut s = 0.0;
+                        for a in 0..m {
+                            s += ld.k_mat[(a, j)] * ld.tmp_m[a];
+                        }
+                        q[j] -= s;
+                    }
+                }
             }
             poses(model, &mut ld.tree, q);
             positions_unchecked(model, ld, q);
@@ -170,6 +204,47 @@ fn assemble_with_current(
             positions_unchecked(model, ld, q);
         }
         mu = (4.0 * mu).max(1e-9);
+    }
+}
+
+/// The undamped normal equations of `step` into `ld.jtj` and its right side (`ld.tmp_n` for
+/// [`Step::Held`]: `-K_z^T phi`; `ld.tmp_m` for [`Step::MinimumNorm`]: `phi`).
+fn normal_equations(ld: &mut LoopData, step: Step, n: usize) {
+    let m = ld.rows;
+    match step {
+        Step::Held => {
+            let nz = ld.z_idx.len();
+            for a in 0..nz {
+                let za = ld.z_idx[a];
+                let mut b = 0.0;
+                for i in 0..m {
+                    b -= ld.k_mat[(i, za)] * ld.residual[i];
+                }
+                ld.tmp_n[a] = b;
+                for c in 0..=a {
+                    let zc = ld.z_idx[c];
+                    let mut s = 0.0;
+                    for i in 0..m {
+                        s += ld.k_mat[(i, za)] * ld.k_mat[(i, zc)];
+                    }
+                    ld.jtj[(a, c)] = s;
+                    ld.jtj[(c, a)] = s;
+                }
+            }
+        }
+        Step::MinimumNorm => {
+            for a in 0..m {
+                ld.tmp_m[a] = ld.residual[a];
+                for c in 0..=a {
+                    let mut s = 0.0;
+                    for j in 0..n {
+                        s += ld.k_mat[(a, j)] * ld.k_mat[(c, j)];
+                    }
+                    ld.jtj[(a, c)] = s;
+                    ld.jtj[(c, a)] = s;
+                }
+            }
+        }
     }
 }
 
@@ -216,73 +291,12 @@ pub fn project_positions(
 ) -> Result<usize> {
     check_vec("q", q, model.nv())?;
     check_model(model, ld)?;
-    let m = ld.rows;
-    let n = model.nv();
-    if m == 0 {
+    if ld.rows == 0 {
         return Ok(0);
-    }
-    if ld.jtj.nrows() < m {
-        ld.jtj = nalgebra::DMatrix::zeros(m, m);
     }
     poses(model, &mut ld.tree, q);
     positions_unchecked(model, ld, q);
-    let mut err2 = sq_norm(&ld.residual);
-    let mut mu: Real = 0.0;
-    let mut it = 0;
-    loop {
-        let (rmax, row) = max_abs_row(ld);
-        if rmax <= options.tol {
-            return Ok(it);
-        }
-        if it >= options.max_iterations || mu > 1e10 || !rmax.is_finite() {
-            return Err(Error::LoopNotClosed {
-                loop_joint: constraint_name(model, ld.row_owner[row]),
-                residual: rmax,
-                iterations: it,
-            });
-        }
-        it += 1;
-        for a in 0..m {
-            ld.tmp_m[a] = ld.residual[a];
-            for c in 0..=a {
-                let mut s = 0.0;
-                for j in 0..n {
-                    s += ld.k_mat[(a, j)] * ld.k_mat[(c, j)];
-                }
-                ld.jtj[(a, c)] = s;
-                ld.jtj[(c, a)] = s;
-            }
-        }
-        let scale = (0..m).map(|a| ld.jtj[(a, a)]).fold(0.0, Real::max);
-        // a small floor keeps redundant rows (singular K K^T) solvable
-        let floor = if mu > 0.0 { mu } else { 1e-14 };
-        for a in 0..m {
-            ld.jtj[(a, a)] += floor * ld.jtj[(a, a)].max(1e-12 * scale).max(Real::MIN_POSITIVE);
-        }
-        if chol_factor(&mut ld.jtj, m, 1e-300).is_ok() {
-            chol_solve(&ld.jtj, m, &mut ld.tmp_m[..m]);
-            ld.q_save.copy_from_slice(q);
-            for j in 0..n {
-                let mut s = 0.0;
-                for a in 0..m {
-                    s += ld.k_mat[(a, j)] * ld.tmp_m[a];
-                }
-                q[j] -= s;
-            }
-            poses(model, &mut ld.tree, q);
-            positions_unchecked(model, ld, q);
-            let e2 = sq_norm(&ld.residual);
-            if e2 < err2 {
-                err2 = e2;
-                mu *= 0.25;
-                continue;
-            }
-            q.copy_from_slice(&ld.q_save);
-            poses(model, &mut ld.tree, q);
-            positions_unchecked(model, ld, q);
-        }
-        mu = (4.0 * mu).max(1e-9);
-    }
+    levenberg_marquardt(model, ld, q, options, Step::MinimumNorm)
 }
 
 /// Projects `qd` (in place) orthogonally onto `K(q) qd = 0`: `qd <- qd - K^T (K K^T)^-1 K qd`
