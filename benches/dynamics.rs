@@ -109,7 +109,7 @@ fn simulator(c: &mut Criterion) {
         let mut t = 0.0;
         g.bench_function(BenchmarkId::from_parameter(label), |b| {
             b.iter(|| {
-                sim.step(&model, t, &mut q, &mut qd, &mut ctrl, None).unwrap();
+                sim.step(&model, t, &mut q, &mut qd, &mut ctrl, ExternalForces::None).unwrap();
                 t += 1e-3;
                 black_box(sim.events().len())
             })

@@ -33,7 +33,7 @@ fn main() -> Result<()> {
     println!("C = [{:.6}, {:.6}]", c[0], c[1]);
 
     let opts = SimOptions { dt: 1e-3, ..Default::default() };
-    let trace = simulate(&model, &q, &qd, 3000, opts, |_, _, _, _| {}, None)?;
+    let trace = simulate(&model, &q, &qd, 3000, opts)?;
     let e0 = total_energy(&model, &mut data, &q, &qd)?;
     println!("{:>6} {:>10} {:>10} {:>14}", "t", "shoulder", "elbow", "energy - E0");
     for k in (0..trace.len()).step_by(250) {

@@ -25,7 +25,7 @@ fn main() -> Result<()> {
     println!("I about the support {i_support:.6} kg m^2; Tc = sqrt(I / (m g c_y)) = {tc:.4} s");
 
     let q = [0.05, 0.0, 0.0];
-    let trace = simulate(&model, &q, &[0.0; 3], 1000, SimOptions::default(), |_, _, _, _| {}, None)?;
+    let trace = simulate(&model, &q, &[0.0; 3], 1000, SimOptions::default())?;
     for k in (0..trace.len()).step_by(200) {
         println!("t = {:.1} s, q = {:?}", trace.t[k], trace.q_at(k));
     }

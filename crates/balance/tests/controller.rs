@@ -10,8 +10,8 @@ use planar_balance::{
     closed_loop_matrix,
 };
 use planar_multibody::{
-    Data, ExternalForces, Model, Real, SimOptions, aba, bias_forces, center_of_mass, crba,
-    forward_kinematics_acc, models, simulate,
+    Data, ExternalForces, Model, Real, SimOptions, Simulation, aba, bias_forces, center_of_mass, crba,
+    forward_kinematics_acc, models,
 };
 
 #[test]
@@ -185,19 +185,15 @@ fn ramp_tracking_with_and_without_feedforward() {
         let mut r = Reference::zero(1);
         let opts = SimOptions { dt: 2e-3, saturate: false, ..Default::default() };
         let steps = 2500;
-        let trace = simulate(
-            &model,
-            &[0.0, 0.0],
-            &[0.0, 0.0],
-            steps,
-            opts,
-            |t, q, qd, tau| {
+        let trace = Simulation::new(&model)
+            .options(opts)
+            .steps(steps)
+            .control(|t, q, qd, tau| {
                 r.y2 = [speed * t, speed, 0.0, 0.0];
                 ctrl.control(t, q, qd, &r, tau).unwrap();
-            },
-            None,
-        )
-        .unwrap();
+            })
+            .run(&[0.0, 0.0], &[0.0, 0.0])
+            .unwrap();
         let k = trace.len() - 1;
         let t = trace.t[k];
         trace.q_at(k)[1] - speed * t
@@ -227,13 +223,10 @@ fn step_then_switch_g_keeps_balance() {
     let opts = SimOptions { dt: 1e-3, saturate: false, ..Default::default() };
     let g_new = DMatrix::from_row_slice(2, 2, &[1.0, 0.0, -1.0, 1.0]);
     let mut switched = false;
-    let trace = simulate(
-        &model,
-        &[0.0; 3],
-        &[0.0; 3],
-        6000,
-        opts,
-        |t, q, qd, tau| {
+    let trace = Simulation::new(&model)
+        .options(opts)
+        .steps(6000)
+        .control(|t, q, qd, tau| {
             if t >= 3.0 && !switched {
                 ctrl.set_mapping(&g_new).unwrap();
                 switched = true;
@@ -242,10 +235,9 @@ fn step_then_switch_g_keeps_balance() {
             // before the switch y3 = q3 = 0; after it y3 = q2 + q3, held at 0.3
             r.y3[0] = [if switched { 0.3 } else { 0.0 }, 0.0, 0.0];
             ctrl.control(t, q, qd, &r, tau).unwrap();
-        },
-        None,
-    )
-    .unwrap();
+        })
+        .run(&[0.0; 3], &[0.0; 3])
+        .unwrap();
     let k3 = trace.t.iter().position(|&t| t >= 2.999).unwrap();
     let q = trace.q_at(k3);
     assert!((q[1] - 0.3).abs() < 1e-3 && q[2].abs() < 1e-3, "at 3 s: {q:?}");
@@ -477,13 +469,10 @@ fn y3_ramp_is_compensated_by_eq_41() {
         let mut ctrl = Controller::new(sys, Settings { feedforward: ff, ..Default::default() }).unwrap();
         let mut r = Reference::zero(2);
         let opts = SimOptions { dt: 1e-3, saturate: false, ..Default::default() };
-        let trace = simulate(
-            &model,
-            &[0.0; 3],
-            &[0.0; 3],
-            3000,
-            opts,
-            |t, q, qd, tau| {
+        let trace = Simulation::new(&model)
+            .options(opts)
+            .steps(3000)
+            .control(|t, q, qd, tau| {
                 // y3 = q3 ramps 0 -> 1 over 0.5-2.5 s, y2 = q2 is held at 0
                 let (p, v) = if t < 0.5 {
                     (0.0, 0.0)
@@ -494,10 +483,9 @@ fn y3_ramp_is_compensated_by_eq_41() {
                 };
                 r.y3[0] = [p, v, 0.0];
                 ctrl.control(t, q, qd, &r, tau).unwrap();
-            },
-            None,
-        )
-        .unwrap();
+            })
+            .run(&[0.0; 3], &[0.0; 3])
+            .unwrap();
         // the largest |y2| over the middle of the ramp
         (0..trace.len())
             .filter(|&k| trace.t[k] >= 1.5 && trace.t[k] <= 2.4)
@@ -519,19 +507,15 @@ fn docs_worked_example_balances() {
     let system = BalanceSystem::with_identity(&model, "q1").unwrap();
     let mut ctrl = Controller::new(system, Settings::default()).unwrap();
     let mut r = Reference::zero(1);
-    let trace = simulate(
-        &model,
-        &[0.05, 0.0],
-        &[0.0; 2],
-        3000,
-        SimOptions::default(),
-        |t, q, qd, tau| {
+    let trace = Simulation::new(&model)
+        .options(SimOptions::default())
+        .steps(3000)
+        .control(|t, q, qd, tau| {
             r.y2 = [0.3 * (t / 3.0).min(1.0), if t < 3.0 { 0.1 } else { 0.0 }, 0.0, 0.0];
             ctrl.control(t, q, qd, &r, tau).expect("balanceable");
-        },
-        None,
-    )
-    .unwrap();
+        })
+        .run(&[0.05, 0.0], &[0.0; 2])
+        .unwrap();
     let k = trace.len() - 1;
     let (t, q) = (trace.t[k], trace.q_at(k));
     assert!((q[1] - 0.1 * t).abs() < 1e-3, "q2 = {} at t = {t} (command {})", q[1], 0.1 * t);

@@ -18,6 +18,7 @@
 //! Without them the crate is the core alone, with no XML parser and no collision library.
 #![warn(missing_docs)]
 
+pub mod actuation;
 pub mod algorithms;
 pub mod builder;
 pub mod check;
@@ -25,6 +26,7 @@ pub mod data;
 pub mod error;
 #[cfg(feature = "geometry")]
 pub mod geometry;
+pub mod integrate;
 pub mod joint;
 pub mod limits;
 pub mod loops;
@@ -36,6 +38,7 @@ pub mod spatial;
 #[cfg(feature = "urdf")]
 pub mod urdf;
 
+pub use actuation::{Actuation, joint_efforts};
 pub use algorithms::aba::aba;
 pub use algorithms::crba::{Composites, crba, crba_rows, crba_rows_at_poses};
 pub use algorithms::energy::{kinetic_energy, potential_energy, total_energy};
@@ -51,8 +54,9 @@ pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, r
 pub use builder::{BASE, JointSpec, ModelBuilder};
 pub use data::{Data, Poses};
 pub use error::{Error, IoSource, Location, ModelError, Result};
+pub use integrate::{Rk4, SemiImplicitEuler, Stepper};
 pub use joint::{JointLimits, JointType};
 pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};
 pub use model::{Coupling, Frame, LoopJoint, LoopJointType, Model};
-pub use simulate::{Integrator, SimOptions, Simulator, Solver, Trace, simulate};
+pub use simulate::{Integrator, SimOptions, Simulation, Simulator, Solver, Trace, simulate};
 pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Real, Transform};

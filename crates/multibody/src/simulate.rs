@@ -1,8 +1,9 @@
 //! Fixed-step simulation over forward dynamics.
 //!
-//! The state is `(q, qd)`. Each step asks the control callback for `tau = f(t, q, qd)`,
-//! saturates it at the joints' effort limits (if asked), subtracts viscous joint damping
-//! `d_i qd_i`, adds the external forces and integrates `qdd = FD(q, qd, tau)`:
+//! The state is `(q, qd)`. Each step asks the control callback for `tau = f(t, q, qd)`, passes
+//! it through the joints' own laws ([`crate::actuation`]: saturation at the effort limits, then
+//! viscous damping `d_i qd_i`), adds the external forces and integrates `qdd = FD(q, qd, tau)`
+//! with one of the schemes of [`crate::integrate`]:
 //!
 //! - semi-implicit (symplectic) Euler: `qd += h qdd; q += h qd`;
 //! - classical RK4 on `(q, qd)`, with the controller evaluated at every stage.
@@ -13,29 +14,27 @@
 //! 0), and a joint faster than its velocity limit is brought back to it the same way. Each
 //! contact is a [`LimitEvent`] ([`Simulator::events`], [`Trace::events`]).
 //!
-//! [`Simulator::step`] allocates nothing, with or without contacts; [`simulate`] records a
-//! [`Trace`].
+//! 1. per stage: the controller's efforts, [`joint_efforts`], ABA (or CRBA + LTDL);
+//! 2. the integrator's update;
+//! 3. the limit stops.
+//!
+//! Cost: per step one (Euler) or four (RK4) forward dynamics, O(n) each with ABA, and O(n)
+//! comparisons for the limits when none acts. [`Simulator::step`] allocates nothing, with or
+//! without contacts; a [`Simulation`] (or [`simulate`], its passive case) records a [`Trace`].
 
+use crate::actuation::{Actuation, joint_efforts, saturate};
 use crate::algorithms::aba::aba_unchecked;
 use crate::algorithms::kinematics::poses;
 use crate::algorithms::ltdl::forward_dynamics_crba;
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
+pub use crate::integrate::Integrator;
+use crate::integrate::Stepper;
 use crate::limits::{LimitEvent, LimitMode, LimitStops};
 use crate::model::Model;
-use crate::spatial::{Force, Real};
+use crate::spatial::Real;
 use std::io::Write;
-
-/// The integration scheme.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum Integrator {
-    /// Semi-implicit (symplectic) Euler, first order.
-    SemiImplicitEuler,
-    /// Classical fourth-order Runge-Kutta.
-    #[default]
-    Rk4,
-}
 
 /// Which forward-dynamics algorithm the simulator calls.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -47,22 +46,23 @@ pub enum Solver {
     Crba,
 }
 
-/// Simulation settings.
+/// Simulation settings; [`SimOptions::default`] gives the value named in each field.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SimOptions {
-    /// Time step (s).
+    /// Time step (s; default `1e-3`).
     pub dt: Real,
-    /// Integration scheme.
+    /// Integration scheme (default [`Integrator::Rk4`]).
     pub integrator: Integrator,
-    /// Forward-dynamics algorithm.
+    /// Forward-dynamics algorithm (default [`Solver::Aba`]).
     pub solver: Solver,
-    /// Clamp the commanded efforts to the joints' effort limits.
+    /// Clamp the commanded efforts to the joints' effort limits (default true).
     pub saturate: bool,
-    /// Apply the joints' viscous damping.
+    /// Apply the joints' viscous damping (default true).
     pub damping: bool,
-    /// Record every k-th step in the trace (1 = every step).
+    /// Record every k-th step in the trace (default 1: every step).
     pub record_every: usize,
-    /// Which joint limits act at the end of each step (default: position and velocity limits).
+    /// Which joint limits act at the end of each step (default [`LimitMode::Enforce`]: position
+    /// and velocity limits).
     pub limits: LimitMode,
 }
 
@@ -80,62 +80,10 @@ impl Default for SimOptions {
     }
 }
 
-/// The stage derivatives and intermediate states of one explicit step, shared by
-/// [`Simulator`] and the looped simulator so that the integrator arithmetic exists once.
-#[derive(Clone, Debug)]
-pub(crate) struct StageBuffers {
-    /// `k_q[s]`: qd at stage s.
-    pub k_q: [Vec<Real>; 4],
-    /// `k_qd[s]`: qdd at stage s.
-    pub k_qd: [Vec<Real>; 4],
-    /// The state at which the next stage is evaluated.
-    pub q_s: Vec<Real>,
-    /// Its velocity.
-    pub qd_s: Vec<Real>,
-}
-
-/// RK4's stages after the first: (stage, fraction of the step).
-pub(crate) const RK4_STAGES: [(usize, Real); 3] = [(1, 0.5), (2, 0.5), (3, 1.0)];
-
-impl StageBuffers {
-    pub(crate) fn new(n: usize) -> Self {
-        let z = || vec![0.0; n];
-        StageBuffers { k_q: [z(), z(), z(), z()], k_qd: [z(), z(), z(), z()], q_s: z(), qd_s: z() }
-    }
-
-    /// Stores stage `s`'s derivatives.
-    #[inline]
-    pub(crate) fn record(&mut self, s: usize, qd: &[Real], qdd: &[Real]) {
-        self.k_q[s].copy_from_slice(qd);
-        self.k_qd[s].copy_from_slice(qdd);
-    }
-
-    /// `(q_s, qd_s) = (q, qd) + c h k[s - 1]`, the state of RK4 stage `s`.
-    #[inline]
-    pub(crate) fn stage_state(&mut self, s: usize, ch: Real, q: &[Real], qd: &[Real]) {
-        for k in 0..q.len() {
-            self.q_s[k] = q[k] + ch * self.k_q[s - 1][k];
-            self.qd_s[k] = qd[k] + ch * self.k_qd[s - 1][k];
-        }
-    }
-
-    /// The RK4 update from the four stages.
-    #[inline]
-    pub(crate) fn rk4_finish(&self, h: Real, q: &mut [Real], qd: &mut [Real]) {
-        let (kq, kqd) = (&self.k_q, &self.k_qd);
-        for k in 0..q.len() {
-            q[k] += h / 6.0 * (kq[0][k] + 2.0 * kq[1][k] + 2.0 * kq[2][k] + kq[3][k]);
-            qd[k] += h / 6.0 * (kqd[0][k] + 2.0 * kqd[1][k] + 2.0 * kqd[2][k] + kqd[3][k]);
-        }
-    }
-
-    /// The semi-implicit Euler update from stage 0.
-    #[inline]
-    pub(crate) fn euler_finish(&self, h: Real, q: &mut [Real], qd: &mut [Real]) {
-        for k in 0..q.len() {
-            qd[k] += h * self.k_qd[0][k];
-            q[k] += h * qd[k];
-        }
+impl SimOptions {
+    /// The joint laws these options ask for.
+    pub fn actuation(&self) -> Actuation {
+        Actuation { saturate: self.saturate, damping: self.damping }
     }
 }
 
@@ -151,7 +99,7 @@ pub struct Simulator {
     /// The efforts applied at the start of the last step (after saturation, before damping).
     pub tau_start: Vec<Real>,
     tau_eff: Vec<Real>,
-    rk: StageBuffers,
+    stepper: Stepper,
     stops: LimitStops,
 }
 
@@ -166,7 +114,7 @@ impl Simulator {
             tau: z(),
             tau_start: z(),
             tau_eff: z(),
-            rk: StageBuffers::new(n),
+            stepper: Stepper::new(n),
             stops: LimitStops::with_mode(model, options.limits),
         }
     }
@@ -176,7 +124,7 @@ impl Simulator {
         self.stops.events()
     }
 
-    /// `qdd` at one stage into `qdd_out`, calling the controller; records the applied effort.
+    /// `qdd` at stage `s` into `qdd`, calling the controller; records the applied effort.
     fn stage<F>(
         &mut self,
         model: &Model,
@@ -184,44 +132,29 @@ impl Simulator {
         q: &[Real],
         qd: &[Real],
         control: &mut F,
-        f_ext: Option<&[Force]>,
-        stage: usize,
+        f_ext: ExternalForces,
+        s: usize,
+        qdd: &mut [Real],
     ) -> Result<()>
     where
         F: FnMut(Real, &[Real], &[Real], &mut [Real]),
     {
-        let n = model.nv();
         self.tau.iter_mut().for_each(|x| *x = 0.0);
         control(t, q, qd, &mut self.tau);
-        for k in 0..n {
-            let mut u = self.tau[k];
-            if !u.is_finite() {
-                return Err(Error::Diverged { t, what: "control effort" });
-            }
-            if self.options.saturate {
-                let e = model.limits[k + 1].effort;
-                u = u.clamp(-e, e);
-                self.tau[k] = u;
-            }
-            if self.options.damping {
-                u -= model.damping[k + 1] * qd[k];
-            }
-            self.tau_eff[k] = u;
+        joint_efforts(model, self.options.actuation(), t, qd, &mut self.tau, &mut self.tau_eff)?;
+        if s == 0 {
+            self.tau_start.copy_from_slice(&self.tau);
         }
-        let fe = match f_ext {
-            Some(f) => ExternalForces::World(f),
-            None => ExternalForces::None,
-        };
         match self.options.solver {
             Solver::Aba => {
                 poses(model, &mut self.data, q);
-                aba_unchecked(model, &mut self.data, qd, &self.tau_eff, fe)?;
+                aba_unchecked(model, &mut self.data, qd, &self.tau_eff, f_ext)?;
             }
             Solver::Crba => {
-                forward_dynamics_crba(model, &mut self.data, q, qd, &self.tau_eff, fe)?;
+                forward_dynamics_crba(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;
             }
         }
-        self.rk.record(stage, qd, self.data.qdd.as_slice());
+        qdd.copy_from_slice(self.data.qdd.as_slice());
         Ok(())
     }
 
@@ -236,7 +169,7 @@ impl Simulator {
         q: &mut [Real],
         qd: &mut [Real],
         control: &mut F,
-        f_ext: Option<&[Force]>,
+        f_ext: ExternalForces,
     ) -> Result<()>
     where
         F: FnMut(Real, &[Real], &[Real], &mut [Real]),
@@ -251,34 +184,18 @@ impl Simulator {
         }
         check_vec("q", q, n)?;
         check_vec("qd", qd, n)?;
-        if let Some(f) = f_ext {
-            ExternalForces::World(f).check(n)?;
-        }
+        f_ext.check(n)?;
         let h = self.options.dt;
         if !(h > 0.0 && h.is_finite()) {
             return Err(Error::NonPositiveStep { what: "time step", value: h });
         }
-        match self.options.integrator {
-            Integrator::SemiImplicitEuler => {
-                self.stage(model, t, q, qd, control, f_ext, 0)?;
-                self.tau_start.copy_from_slice(&self.tau);
-                self.rk.euler_finish(h, q, qd);
-            }
-            Integrator::Rk4 => {
-                self.stage(model, t, q, qd, control, f_ext, 0)?;
-                self.tau_start.copy_from_slice(&self.tau);
-                for (stage, c) in RK4_STAGES {
-                    self.rk.stage_state(stage, c * h, q, qd);
-                    // the stage state is read while the buffers are written: lend it out
-                    let (q_s, qd_s) = (std::mem::take(&mut self.rk.q_s), std::mem::take(&mut self.rk.qd_s));
-                    let r = self.stage(model, t + c * h, &q_s, &qd_s, control, f_ext, stage);
-                    self.rk.q_s = q_s;
-                    self.rk.qd_s = qd_s;
-                    r?;
-                }
-                self.rk.rk4_finish(h, q, qd);
-            }
-        }
+        // the stages write these buffers while the integrator's are read: lend them out
+        let mut stepper = std::mem::take(&mut self.stepper);
+        let r = stepper.step(self.options.integrator, t, h, q, qd, |s, ts, q, qd, qdd| {
+            self.stage(model, ts, q, qd, control, f_ext, s, qdd)
+        });
+        self.stepper = stepper;
+        r?;
         if q.iter().chain(qd.iter()).any(|x| !x.is_finite()) {
             return Err(Error::Diverged { t: t + h, what: "state" });
         }
@@ -340,6 +257,14 @@ impl Trace {
         &self.tau[k * self.nv()..(k + 1) * self.nv()]
     }
 
+    /// Appends one sample.
+    pub(crate) fn record(&mut self, t: Real, q: &[Real], qd: &[Real], tau: &[Real]) {
+        self.t.push(t);
+        self.q.extend_from_slice(q);
+        self.qd.extend_from_slice(qd);
+        self.tau.extend_from_slice(tau);
+    }
+
     /// Writes CSV: `t`, then `q_<joint>`, `qd_<joint>`, `tau_<joint>` columns.
     pub fn write_csv<W: Write>(&self, mut w: W) -> std::io::Result<()> {
         let mut header = vec!["t".to_string()];
@@ -367,62 +292,156 @@ impl Trace {
     }
 }
 
-/// Simulates `steps` steps from `(q0, qd0)` at `t = 0` and records a trace with every limit
-/// contact. With the limits enforced the initial state must lie within them (a position in
-/// `[lower, upper]`, and with [`LimitMode::Enforce`] a speed within the velocity limit);
-/// otherwise [`Error::OutsideLimits`].
-pub fn simulate<F>(
+/// A passive controller: every effort zero.
+fn passive(_: Real, _: &[Real], _: &[Real], _: &mut [Real]) {}
+
+/// A recorded simulation of a kinematic tree, set up by named settings and run from an initial
+/// state:
+///
+/// ```
+/// use planar_multibody::{ExternalForces, Simulation, models};
+/// let model = models::double_pendulum();
+/// let trace = Simulation::new(&model)
+///     .dt(1e-3)
+///     .steps(500)
+///     .control(|_t, q, _qd, tau| tau[1] = -2.0 * q[1])
+///     .external_forces(ExternalForces::None)
+///     .run(&[0.3, 0.0], &[0.0, 0.0])
+///     .unwrap();
+/// assert_eq!(trace.len(), 501);
+/// ```
+///
+/// Defaults: [`SimOptions::default`], 0 steps (only the initial state is recorded), every
+/// effort zero, no external force.
+#[derive(Clone, Debug)]
+pub struct Simulation<'a, F = fn(Real, &[Real], &[Real], &mut [Real])> {
+    model: &'a Model,
+    options: SimOptions,
+    steps: usize,
+    control: F,
+    f_ext: ExternalForces<'a>,
+}
+
+impl<'a> Simulation<'a> {
+    /// A passive simulation of `model` with the default settings.
+    pub fn new(model: &'a Model) -> Self {
+        Simulation {
+            model,
+            options: SimOptions::default(),
+            steps: 0,
+            control: passive,
+            f_ext: ExternalForces::None,
+        }
+    }
+}
+
+impl<'a, F> Simulation<'a, F>
+where
+    F: FnMut(Real, &[Real], &[Real], &mut [Real]),
+{
+    /// All the options at once.
+    pub fn options(mut self, options: SimOptions) -> Self {
+        self.options = options;
+        self
+    }
+
+    /// The time step (s).
+    pub fn dt(mut self, dt: Real) -> Self {
+        self.options.dt = dt;
+        self
+    }
+
+    /// The integration scheme.
+    pub fn integrator(mut self, integrator: Integrator) -> Self {
+        self.options.integrator = integrator;
+        self
+    }
+
+    /// Record every k-th step (and the final state).
+    pub fn record_every(mut self, k: usize) -> Self {
+        self.options.record_every = k;
+        self
+    }
+
+    /// Which joint limits act.
+    pub fn limits(mut self, limits: LimitMode) -> Self {
+        self.options.limits = limits;
+        self
+    }
+
+    /// The number of steps.
+    pub fn steps(mut self, steps: usize) -> Self {
+        self.steps = steps;
+        self
+    }
+
+    /// The controller `control(t, q, qd, tau)`, which writes the commanded efforts (`tau` is
+    /// zeroed before each call).
+    pub fn control<G>(self, control: G) -> Simulation<'a, G>
+    where
+        G: FnMut(Real, &[Real], &[Real], &mut [Real]),
+    {
+        let Simulation { model, options, steps, f_ext, .. } = self;
+        Simulation { model, options, steps, control, f_ext }
+    }
+
+    /// Constant external forces on the bodies, one per moving body.
+    pub fn external_forces(mut self, f_ext: ExternalForces<'a>) -> Self {
+        self.f_ext = f_ext;
+        self
+    }
+
+    /// Simulates the steps from `(q0, qd0)` at `t = 0` and records a trace with every limit
+    /// contact: the state and the applied efforts at the start of every recorded step, and the
+    /// final state with the (saturated) efforts the controller asks for there. With the limits
+    /// enforced the initial state must lie within them (a position in `[lower, upper]`, and with
+    /// [`LimitMode::Enforce`] a speed within the velocity limit); otherwise
+    /// [`Error::OutsideLimits`].
+    pub fn run(self, q0: &[Real], qd0: &[Real]) -> Result<Trace> {
+        let Simulation { model, options, steps, mut control, f_ext } = self;
+        let n = model.nv();
+        check_vec("q0", q0, n)?;
+        check_vec("qd0", qd0, n)?;
+        if !(options.dt > 0.0 && options.dt.is_finite()) {
+            return Err(Error::NonPositiveStep { what: "time step", value: options.dt });
+        }
+        f_ext.check(n)?;
+        LimitStops::check_inside(model, options.limits, q0, qd0)?;
+        let mut sim = Simulator::new(model, options);
+        let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
+        let (mut q_before, mut qd_before) = (q0.to_vec(), qd0.to_vec());
+        let every = options.record_every.max(1);
+        let mut trace = Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() };
+        for k in 0..steps {
+            let t = k as Real * options.dt;
+            q_before.copy_from_slice(&q);
+            qd_before.copy_from_slice(&qd);
+            sim.step(model, t, &mut q, &mut qd, &mut control, f_ext)?;
+            trace.events.extend_from_slice(sim.events());
+            if k % every == 0 {
+                trace.record(t, &q_before, &qd_before, &sim.tau_start);
+            }
+        }
+        // the final state, with the effort the controller asks for there
+        let t_end = steps as Real * options.dt;
+        let mut tau = vec![0.0; n];
+        control(t_end, &q, &qd, &mut tau);
+        if options.saturate {
+            saturate(model, &mut tau);
+        }
+        trace.record(t_end, &q, &qd, &tau);
+        Ok(trace)
+    }
+}
+
+/// The passive case of [`Simulation`]: `steps` steps from `(q0, qd0)` with `options`, no effort
+/// and no external force.
+pub fn simulate(
     model: &Model,
     q0: &[Real],
     qd0: &[Real],
     steps: usize,
     options: SimOptions,
-    mut control: F,
-    f_ext: Option<&[Force]>,
-) -> Result<Trace>
-where
-    F: FnMut(Real, &[Real], &[Real], &mut [Real]),
-{
-    let n = model.nv();
-    check_vec("q0", q0, n)?;
-    check_vec("qd0", qd0, n)?;
-    if !(options.dt > 0.0 && options.dt.is_finite()) {
-        return Err(Error::NonPositiveStep { what: "time step", value: options.dt });
-    }
-    if let Some(f) = f_ext {
-        ExternalForces::World(f).check(n)?;
-    }
-    LimitStops::check_inside(model, options.limits, q0, qd0)?;
-    let mut sim = Simulator::new(model, options);
-    let mut q = q0.to_vec();
-    let mut qd = qd0.to_vec();
-    let every = options.record_every.max(1);
-    let mut trace = Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() };
-    let record = |trace: &mut Trace, t: Real, q: &[Real], qd: &[Real], tau: &[Real]| {
-        trace.t.push(t);
-        trace.q.extend_from_slice(q);
-        trace.qd.extend_from_slice(qd);
-        trace.tau.extend_from_slice(tau);
-    };
-    for k in 0..steps {
-        let t = k as Real * options.dt;
-        let (q_before, qd_before) = (q.clone(), qd.clone());
-        sim.step(model, t, &mut q, &mut qd, &mut control, f_ext)?;
-        trace.events.extend_from_slice(sim.events());
-        if k % every == 0 {
-            record(&mut trace, t, &q_before, &qd_before, &sim.tau_start);
-        }
-    }
-    // the final state, with the effort the controller asks for there
-    let t_end = steps as Real * options.dt;
-    let mut tau = vec![0.0; n];
-    control(t_end, &q, &qd, &mut tau);
-    if options.saturate {
-        for k in 0..n {
-            let e = model.limits[k + 1].effort;
-            tau[k] = tau[k].clamp(-e, e);
-        }
-    }
-    record(&mut trace, t_end, &q, &qd, &tau);
-    Ok(trace)
+) -> Result<Trace> {
+    Simulation::new(model).options(options).steps(steps).run(q0, qd0)
 }

@@ -394,7 +394,7 @@ fn model_without_moving_bodies() {
     forward_kinematics(&model, &mut data, &none).unwrap();
     let (p, _) = frame_pose(&model, &data, model.frame_id("corner").unwrap());
     assert!((p[0] - 1.2).abs() < 1e-15 && p[1].abs() < 1e-15);
-    let tr = simulate(&model, &none, &none, 3, SimOptions::default(), |_, _, _, _| {}, None).unwrap();
+    let tr = simulate(&model, &none, &none, 3, SimOptions::default()).unwrap();
     assert_eq!(tr.len(), 4);
 }
 

@@ -70,7 +70,7 @@ fn pendulum_falls_onto_a_stop_and_rests_there() {
     let model = pendulum(m, l, stop);
     let dt = 1e-3;
     let opts = SimOptions { dt, ..Default::default() };
-    let trace = simulate(&model, &[0.0], &[0.0], 2000, opts, |_, _, _, _| {}, None).unwrap();
+    let trace = simulate(&model, &[0.0], &[0.0], 2000, opts).unwrap();
     let min_q = trace.q.iter().fold(f64::INFINITY, |a, &x| a.min(x));
     assert!(min_q >= stop, "passed the stop: {min_q}");
     let first = trace.events[0];
@@ -175,8 +175,12 @@ fn floating_chain_driven_into_its_stops_keeps_its_centre_of_mass_line() {
         u[4] = -1.0;
     };
     let dt = 1e-3;
-    let trace =
-        simulate(&model, &q0, &qd0, 1500, SimOptions { dt, ..Default::default() }, ctrl, None).unwrap();
+    let trace = Simulation::new(&model)
+        .options(SimOptions { dt, ..Default::default() })
+        .steps(1500)
+        .control(ctrl)
+        .run(&q0, &qd0)
+        .unwrap();
     assert!(trace.events.iter().any(|e| e.joint == 3 && e.kind == LimitKind::Upper));
     assert!(trace.events.iter().any(|e| e.joint == 3 && e.kind == LimitKind::Lower));
     assert!(trace.events.iter().any(|e| e.joint == 4 && e.kind == LimitKind::Lower));
@@ -278,7 +282,12 @@ fn velocity_limits_cap_the_speed() {
     let model = b.build().unwrap();
     let dt = 1e-3;
     let opts = SimOptions { dt, ..Default::default() };
-    let trace = simulate(&model, &[0.0], &[0.0], 1000, opts, |_, _, _, u| u[0] = f, None).unwrap();
+    let trace = Simulation::new(&model)
+        .options(opts)
+        .steps(1000)
+        .control(|_, _, _, u| u[0] = f)
+        .run(&[0.0], &[0.0])
+        .unwrap();
     let t_reach = vmax * m / f;
     for k in 0..trace.len() {
         let (t, x, v) = (trace.t[k], trace.q_at(k)[0], trace.qd_at(k)[0]);
@@ -303,16 +312,12 @@ fn velocity_limits_cap_the_speed() {
     let continuous = vmax * t_end - vmax * t_reach / 2.0;
     assert!((x_end - continuous - a * dt / 2.0 * (t_end - t_reach)).abs() < 2.0 * vmax * dt, "{x_end}");
     for mode in [LimitMode::PositionOnly, LimitMode::Ignore] {
-        let tr = simulate(
-            &model,
-            &[0.0],
-            &[0.0],
-            1000,
-            SimOptions { limits: mode, ..opts },
-            |_, _, _, u| u[0] = f,
-            None,
-        )
-        .unwrap();
+        let tr = Simulation::new(&model)
+            .options(SimOptions { limits: mode, ..opts })
+            .steps(1000)
+            .control(|_, _, _, u| u[0] = f)
+            .run(&[0.0], &[0.0])
+            .unwrap();
         assert!(tr.events.is_empty());
         assert!((tr.qd_at(1000)[0] - f / m * 1.0).abs() < 1e-12, "{mode:?}");
     }
@@ -354,19 +359,16 @@ fn driven_triple_pendulum_stays_within_its_stops() {
         }
     };
     let opts = SimOptions::default();
-    let free = simulate(
-        &model,
-        &[0.0; 3],
-        &[0.0; 3],
-        2000,
-        SimOptions { limits: LimitMode::Ignore, ..opts },
-        ctrl,
-        None,
-    )
-    .unwrap();
+    let free = Simulation::new(&model)
+        .options(SimOptions { limits: LimitMode::Ignore, ..opts })
+        .steps(2000)
+        .control(ctrl)
+        .run(&[0.0; 3], &[0.0; 3])
+        .unwrap();
     let worst_free = free.q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     assert!(worst_free > 1.0, "{worst_free}");
-    let held = simulate(&model, &[0.0; 3], &[0.0; 3], 2000, opts, ctrl, None).unwrap();
+    let held =
+        Simulation::new(&model).options(opts).steps(2000).control(ctrl).run(&[0.0; 3], &[0.0; 3]).unwrap();
     let worst = held.q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
     assert!(worst <= 0.5, "{worst}");
     assert!(!held.events.is_empty());
@@ -394,10 +396,14 @@ fn ignore_reproduces_the_unlimited_trajectory_bit_for_bit() {
     let dt = 1e-3;
     let steps = 1500;
     let opts = SimOptions { dt, limits: LimitMode::Ignore, ..Default::default() };
-    let ignored = simulate(&model, &[0.0; 3], &[0.0; 3], steps, opts, ctrl, None).unwrap();
-    let unlimited =
-        simulate(&plain, &[0.0; 3], &[0.0; 3], steps, SimOptions { dt, ..Default::default() }, ctrl, None)
-            .unwrap();
+    let ignored =
+        Simulation::new(&model).options(opts).steps(steps).control(ctrl).run(&[0.0; 3], &[0.0; 3]).unwrap();
+    let unlimited = Simulation::new(&plain)
+        .options(SimOptions { dt, ..Default::default() })
+        .steps(steps)
+        .control(ctrl)
+        .run(&[0.0; 3], &[0.0; 3])
+        .unwrap();
     assert_eq!(ignored, unlimited);
     assert!(ignored.events.is_empty());
     assert!(ignored.q.iter().any(|x| x.abs() > 0.5), "the limits would have acted");
@@ -712,41 +718,23 @@ fn bad_inputs_give_typed_errors() {
     assert!(matches!(e, Error::NonFinite { what: "q", .. }), "{e}");
     // initial states outside the limits
     let opts = SimOptions::default();
-    let e = simulate(&model, &[-0.6], &[0.0], 10, opts, |_, _, _, _| {}, None).unwrap_err();
+    let e = simulate(&model, &[-0.6], &[0.0], 10, opts).unwrap_err();
     assert_eq!(
         e,
         Error::OutsideLimits { joint: "j".into(), what: "position", value: -0.6, lower: -0.5, upper: 1.0 }
     );
     let mut fast = model.clone();
     fast = common::with_limits(&fast, 1, |l| l.velocity = 2.0);
-    let e = simulate(&fast, &[0.0], &[-3.0], 10, opts, |_, _, _, _| {}, None).unwrap_err();
+    let e = simulate(&fast, &[0.0], &[-3.0], 10, opts).unwrap_err();
     assert!(matches!(e, Error::OutsideLimits { what: "velocity", value: -3.0, .. }), "{e}");
-    simulate(
-        &fast,
-        &[0.0],
-        &[-3.0],
-        10,
-        SimOptions { limits: LimitMode::PositionOnly, ..opts },
-        |_, _, _, _| {},
-        None,
-    )
-    .unwrap();
-    simulate(
-        &fast,
-        &[-0.6],
-        &[-3.0],
-        10,
-        SimOptions { limits: LimitMode::Ignore, ..opts },
-        |_, _, _, _| {},
-        None,
-    )
-    .unwrap();
-    let e = simulate(&model, &[f64::NAN], &[0.0], 10, opts, |_, _, _, _| {}, None).unwrap_err();
+    simulate(&fast, &[0.0], &[-3.0], 10, SimOptions { limits: LimitMode::PositionOnly, ..opts }).unwrap();
+    simulate(&fast, &[-0.6], &[-3.0], 10, SimOptions { limits: LimitMode::Ignore, ..opts }).unwrap();
+    let e = simulate(&model, &[f64::NAN], &[0.0], 10, opts).unwrap_err();
     assert!(matches!(e, Error::NonFinite { what: "q0", .. }), "{e}");
     // the simulator corrects a state given beyond a stop in the middle of a run
     let mut sim = Simulator::new(&model, opts);
     let (mut q, mut qd) = (vec![-0.7], vec![-1.0]);
-    sim.step(&model, 0.0, &mut q, &mut qd, &mut |_, _, _, _| {}, None).unwrap();
+    sim.step(&model, 0.0, &mut q, &mut qd, &mut |_, _, _, _| {}, ExternalForces::None).unwrap();
     assert_eq!((q[0], qd[0]), (-0.5, 0.0));
     assert_eq!(sim.events()[0].kind, LimitKind::Lower);
     let mut lsim = LoopSimulator::new(&looped, LoopSimOptions::default());

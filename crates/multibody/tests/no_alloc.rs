@@ -91,10 +91,10 @@ fn algorithms_do_not_allocate() {
             };
             for k in 0..10 {
                 let t = k as f64 * 1e-3;
-                sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, Some(&fext)).unwrap();
-                sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, None).unwrap();
-                sim_euler_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, Some(&fext)).unwrap();
-                sim_rk4_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, None).unwrap();
+                sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::World(&fext)).unwrap();
+                sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::None).unwrap();
+                sim_euler_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::World(&fext)).unwrap();
+                sim_rk4_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::None).unwrap();
             }
         });
         assert_eq!(allocs, 0, "{} bodies: {allocs} allocations", model.nb());
@@ -138,7 +138,7 @@ fn limits_do_not_allocate_with_contacts() {
             for k in 0..600 {
                 let t = k as f64 * 1e-3;
                 for (sim, (q, qd)) in sims.iter_mut().zip(states.iter_mut()) {
-                    sim.step(&model, t, q, qd, &mut ctrl, None).unwrap();
+                    sim.step(&model, t, q, qd, &mut ctrl, ExternalForces::None).unwrap();
                     events += sim.events().len();
                     multiple += (sim.events().len() > 1) as usize;
                 }

@@ -14,7 +14,7 @@ fn rk4_energy_error(q0: [f64; 3], qd0: [f64; 3], dt: f64, seconds: f64, solver: 
     let e0 = total_energy(&model, &mut data, &q0, &qd0).unwrap();
     let opts = SimOptions { dt, integrator: Integrator::Rk4, solver, ..Default::default() };
     let steps = (seconds / dt).round() as usize;
-    let trace = simulate(&model, &q0, &qd0, steps, opts, |_, _, _, _| {}, None).unwrap();
+    let trace = simulate(&model, &q0, &qd0, steps, opts).unwrap();
     let mut worst: f64 = 0.0;
     for k in 0..trace.len() {
         let e = total_energy(&model, &mut data, trace.q_at(k), trace.qd_at(k)).unwrap();
@@ -67,7 +67,7 @@ fn semi_implicit_euler_is_first_order_and_bounded() {
     for dt in [1e-3, 5e-4] {
         let opts = SimOptions { dt, integrator: Integrator::SemiImplicitEuler, ..Default::default() };
         let steps = (2.0 / dt) as usize;
-        let tr = simulate(&model, &q0, &[0.0; 3], steps, opts, |_, _, _, _| {}, None).unwrap();
+        let tr = simulate(&model, &q0, &[0.0; 3], steps, opts).unwrap();
         let mut worst: f64 = 0.0;
         for k in 0..tr.len() {
             worst = worst.max((total_energy(&model, &mut data, tr.q_at(k), tr.qd_at(k)).unwrap() - e0).abs());
@@ -92,10 +92,15 @@ fn damping_and_saturation() {
     .unwrap();
     let model = b.build().unwrap();
     let opts = SimOptions { dt: 1e-3, ..Default::default() };
-    let tr = simulate(&model, &[1.0], &[0.0], 5000, opts, |_, _, _, tau| tau[0] = 3.0, None).unwrap();
+    let tr = Simulation::new(&model)
+        .options(opts)
+        .steps(5000)
+        .control(|_, _, _, tau| tau[0] = 3.0)
+        .run(&[1.0], &[0.0])
+        .unwrap();
     assert!(tr.tau.iter().all(|&t| (t - 0.5).abs() < 1e-15));
     // with damping and no effort, the energy decreases monotonically
-    let tr = simulate(&model, &[1.0], &[0.0], 5000, opts, |_, _, _, _| {}, None).unwrap();
+    let tr = simulate(&model, &[1.0], &[0.0], 5000, opts).unwrap();
     let mut data = Data::new(&model);
     let mut last = f64::INFINITY;
     for k in (0..tr.len()).step_by(10) {
@@ -138,8 +143,7 @@ fn external_force_balances_gravity() {
 #[test]
 fn trace_writes_csv_with_header() {
     let model = models::triple_pendulum();
-    let tr = simulate(&model, &[0.1, 0.0, 0.0], &[0.0; 3], 10, SimOptions::default(), |_, _, _, _| {}, None)
-        .unwrap();
+    let tr = simulate(&model, &[0.1, 0.0, 0.0], &[0.0; 3], 10, SimOptions::default()).unwrap();
     let mut buf = Vec::new();
     tr.write_csv(&mut buf).unwrap();
     let s = String::from_utf8(buf).unwrap();
@@ -157,8 +161,11 @@ fn nan_state_is_an_error_not_a_nan() {
     assert!(matches!(e, Error::NonFinite { what: "q", .. }), "{e}");
     let e = rnea(&model, &mut data, &[0.0; 2], &[0.0; 3], &[0.0; 3], ExternalForces::None).unwrap_err();
     assert_eq!(e, Error::SizeMismatch { what: "q", expected: 3, got: 2 });
-    let r =
-        simulate(&model, &[0.0; 3], &[0.0; 3], 10, SimOptions::default(), |_, _, _, t| t[0] = f64::NAN, None);
+    let r = Simulation::new(&model)
+        .options(SimOptions::default())
+        .steps(10)
+        .control(|_, _, _, t| t[0] = f64::NAN)
+        .run(&[0.0; 3], &[0.0; 3]);
     assert!(matches!(r, Err(Error::Diverged { what: "control effort", .. })));
 }
 
@@ -185,7 +192,12 @@ fn control_callback_at_every_stage() {
     let model = slider(m, 0.0, f64::INFINITY);
     let dt = 1e-3;
     let opts = SimOptions { dt, integrator: Integrator::Rk4, ..Default::default() };
-    let tr = simulate(&model, &[0.0], &[0.0], 3000, opts, |t, _, _, u| u[0] = t.sin(), None).unwrap();
+    let tr = Simulation::new(&model)
+        .options(opts)
+        .steps(3000)
+        .control(|t, _, _, u| u[0] = t.sin())
+        .run(&[0.0], &[0.0])
+        .unwrap();
     for k in 0..tr.len() {
         let t = tr.t[k];
         assert!((tr.q_at(k)[0] - (t - t.sin()) / m).abs() < 1e-13, "t = {t}");
@@ -194,8 +206,12 @@ fn control_callback_at_every_stage() {
     }
     let k_spring = 8.0;
     let w = (k_spring / m).sqrt();
-    let tr =
-        simulate(&model, &[0.3], &[0.0], 3000, opts, |_, q, _, u| u[0] = -k_spring * q[0], None).unwrap();
+    let tr = Simulation::new(&model)
+        .options(opts)
+        .steps(3000)
+        .control(|_, q, _, u| u[0] = -k_spring * q[0])
+        .run(&[0.3], &[0.0])
+        .unwrap();
     for k in 0..tr.len() {
         let t = tr.t[k];
         assert!((tr.q_at(k)[0] - 0.3 * (w * t).cos()).abs() < 1e-11, "t = {t}");
@@ -216,7 +232,12 @@ fn external_force_with_both_integrators() {
     let h = 1e-3;
     for integrator in [Integrator::SemiImplicitEuler, Integrator::Rk4] {
         let opts = SimOptions { dt: h, integrator, ..Default::default() };
-        let tr = simulate(&model, &[0.0], &[0.0], 500, opts, |_, _, _, _| {}, Some(&f)).unwrap();
+        let tr = Simulation::new(&model)
+            .options(opts)
+            .steps(500)
+            .external_forces(ExternalForces::World(&f))
+            .run(&[0.0], &[0.0])
+            .unwrap();
         for k in 0..tr.len() {
             let kf = k as f64;
             let (x, v) = match integrator {
@@ -236,15 +257,13 @@ fn damping_closed_form() {
     let (m, c, v0) = (0.8, 0.5, 1.2);
     let model = slider(m, c, f64::INFINITY);
     let opts = SimOptions { dt: 1e-3, ..Default::default() };
-    let tr = simulate(&model, &[0.0], &[v0], 4000, opts, |_, _, _, _| {}, None).unwrap();
+    let tr = simulate(&model, &[0.0], &[v0], 4000, opts).unwrap();
     for k in 0..tr.len() {
         let e = (-c * tr.t[k] / m).exp();
         assert!((tr.qd_at(k)[0] - v0 * e).abs() < 1e-12);
         assert!((tr.q_at(k)[0] - v0 * m / c * (1.0 - e)).abs() < 1e-12);
     }
-    let tr =
-        simulate(&model, &[0.0], &[v0], 100, SimOptions { damping: false, ..opts }, |_, _, _, _| {}, None)
-            .unwrap();
+    let tr = simulate(&model, &[0.0], &[v0], 100, SimOptions { damping: false, ..opts }).unwrap();
     assert!((tr.qd_at(100)[0] - v0).abs() < 1e-15);
 }
 
@@ -256,21 +275,27 @@ fn saturation_acts_on_the_dynamics() {
     let m = 1.0;
     let model = slider(m, 0.0, 0.5);
     let opts = SimOptions { dt: 1e-3, ..Default::default() };
-    let big = simulate(&model, &[0.0], &[0.0], 1000, opts, |_, _, _, u| u[0] = -3.0, None).unwrap();
-    let lim = simulate(&model, &[0.0], &[0.0], 1000, opts, |_, _, _, u| u[0] = -0.5, None).unwrap();
+    let big = Simulation::new(&model)
+        .options(opts)
+        .steps(1000)
+        .control(|_, _, _, u| u[0] = -3.0)
+        .run(&[0.0], &[0.0])
+        .unwrap();
+    let lim = Simulation::new(&model)
+        .options(opts)
+        .steps(1000)
+        .control(|_, _, _, u| u[0] = -0.5)
+        .run(&[0.0], &[0.0])
+        .unwrap();
     assert_eq!(big.q, lim.q);
     assert!(big.tau.iter().all(|&t| t == -0.5));
     assert!((big.q_at(1000)[0] + 0.5 * 0.5 / m).abs() < 1e-12);
-    let free = simulate(
-        &model,
-        &[0.0],
-        &[0.0],
-        1000,
-        SimOptions { saturate: false, ..opts },
-        |_, _, _, u| u[0] = -3.0,
-        None,
-    )
-    .unwrap();
+    let free = Simulation::new(&model)
+        .options(SimOptions { saturate: false, ..opts })
+        .steps(1000)
+        .control(|_, _, _, u| u[0] = -3.0)
+        .run(&[0.0], &[0.0])
+        .unwrap();
     assert!((free.q_at(1000)[0] + 0.5 * 3.0 / m).abs() < 1e-12);
     assert!(free.tau.iter().all(|&t| t == -3.0));
 }
@@ -289,17 +314,14 @@ fn solvers_agree_in_simulation() {
     };
     for integrator in [Integrator::SemiImplicitEuler, Integrator::Rk4] {
         let opts = SimOptions { dt: 1e-3, integrator, ..Default::default() };
-        let a = simulate(&model, &q0, &vec![0.0; n], 500, opts, ctrl, None).unwrap();
-        let b = simulate(
-            &model,
-            &q0,
-            &vec![0.0; n],
-            500,
-            SimOptions { solver: Solver::Crba, ..opts },
-            ctrl,
-            None,
-        )
-        .unwrap();
+        let a =
+            Simulation::new(&model).options(opts).steps(500).control(ctrl).run(&q0, &vec![0.0; n]).unwrap();
+        let b = Simulation::new(&model)
+            .options(SimOptions { solver: Solver::Crba, ..opts })
+            .steps(500)
+            .control(ctrl)
+            .run(&q0, &vec![0.0; n])
+            .unwrap();
         let diff = a.q.iter().zip(&b.q).fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
         assert!(diff < 1e-9, "{integrator:?}: {diff:e}");
         // it fell: the floating base's y dropped by about g t^2 / 2
@@ -314,7 +336,11 @@ fn solvers_agree_in_simulation() {
 fn csv_round_trip_and_record_every() {
     let model = models::triple_pendulum();
     let opts = SimOptions { record_every: 4, ..Default::default() };
-    let tr = simulate(&model, &[0.1, -0.2, 0.3], &[0.0, 0.5, 0.0], 20, opts, |_, q, _, u| u[2] = -q[2], None)
+    let tr = Simulation::new(&model)
+        .options(opts)
+        .steps(20)
+        .control(|_, q, _, u| u[2] = -q[2])
+        .run(&[0.1, -0.2, 0.3], &[0.0, 0.5, 0.0])
         .unwrap();
     // samples at steps 0, 4, 8, 12, 16 and the final state at step 20
     assert_eq!(tr.len(), 6);
@@ -346,23 +372,23 @@ fn step_checks_its_inputs() {
     let mut sim = Simulator::new(&model, SimOptions::default());
     let mut ctrl = |_: f64, _: &[f64], _: &[f64], _: &mut [f64]| {};
     let (mut q, mut qd) = (vec![0.1; 3], vec![0.0; 3]);
-    let e = sim.step(&model, 0.0, &mut q[..2], &mut qd, &mut ctrl, None).unwrap_err();
+    let e = sim.step(&model, 0.0, &mut q[..2], &mut qd, &mut ctrl, ExternalForces::None).unwrap_err();
     assert_eq!(e, Error::SizeMismatch { what: "q", expected: 3, got: 2 });
     qd[1] = f64::NAN;
-    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap_err();
+    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, ExternalForces::None).unwrap_err();
     assert_eq!(e, Error::NonFinite { what: "qd", at: Location::Index(1) });
     qd[1] = 0.0;
     let f = [Force::ZERO; 2];
-    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, Some(&f)).unwrap_err();
+    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, ExternalForces::World(&f)).unwrap_err();
     assert_eq!(e, Error::SizeMismatch { what: "external forces", expected: 3, got: 2 });
     let other = models::double_pendulum();
-    let e = sim.step(&other, 0.0, &mut q[..2], &mut qd[..2], &mut ctrl, None).unwrap_err();
+    let e = sim.step(&other, 0.0, &mut q[..2], &mut qd[..2], &mut ctrl, ExternalForces::None).unwrap_err();
     assert!(matches!(e, Error::SizeMismatch { .. }), "{e}");
     sim.options.dt = f64::NAN;
-    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap_err();
+    let e = sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, ExternalForces::None).unwrap_err();
     assert!(matches!(e, Error::NonPositiveStep { what: "time step", .. }), "{e}");
     sim.options.dt = 1e-3;
-    sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, None).unwrap();
+    sim.step(&model, 0.0, &mut q, &mut qd, &mut ctrl, ExternalForces::None).unwrap();
     assert!(q != [0.1; 3] && qd.iter().all(|x| x.abs() > 0.0), "the tilted pendulum starts to fall: {q:?}");
 }
 
@@ -375,12 +401,13 @@ fn trace_events_are_every_steps_events() {
     model = common::with_limits(&model, 2, |l| l.upper = 0.3);
     let opts = SimOptions { record_every: 7, ..Default::default() };
     let (q0, qd0) = ([0.05, 0.0], [0.0, -2.0]);
-    let trace = simulate(&model, &q0, &qd0, 700, opts, |_, _, _, _| {}, None).unwrap();
+    let trace = simulate(&model, &q0, &qd0, 700, opts).unwrap();
     let mut sim = Simulator::new(&model, opts);
     let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
     let mut events = Vec::new();
     for k in 0..700 {
-        sim.step(&model, k as f64 * opts.dt, &mut q, &mut qd, &mut |_, _, _, _| {}, None).unwrap();
+        sim.step(&model, k as f64 * opts.dt, &mut q, &mut qd, &mut |_, _, _, _| {}, ExternalForces::None)
+            .unwrap();
         events.extend_from_slice(sim.events());
         assert!(sim.events().iter().all(|e| (e.t - (k + 1) as f64 * opts.dt).abs() < 1e-12));
     }

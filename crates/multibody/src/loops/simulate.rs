@@ -16,9 +16,9 @@
 //! and the velocity projection `qd <- G qd_y` put the state back on the manifold to round-off,
 //! so the Baumgarte term only has to absorb the error within one step.
 //!
-//! 1. per stage: control efforts; damping; `phi`, `K`, `k`; `k_stab`; `G`, `g`; projected
-//!    forward dynamics ([`super::dynamics`]);
-//! 2. RK4 (or semi-implicit Euler) update of `(q, qd)`;
+//! 1. per stage: control efforts, saturated and damped ([`crate::actuation`]); `phi`, `K`, `k`;
+//!    `k_stab`; `G`, `g`; projected forward dynamics ([`super::dynamics`]);
+//! 2. RK4 (or semi-implicit Euler) update of `(q, qd)` ([`crate::integrate`]);
 //! 3. assemble `q`, project `qd`;
 //! 4. the joint limits of [`LoopSimOptions::limits`] ([`crate::limits`]): a joint at or
 //!    beyond a position limit and moving outward stops in an inelastic impact that keeps
@@ -35,10 +35,12 @@ use super::assembly::{AssemblyOptions, assemble, assemble_velocities};
 use super::constraints::evaluate_constraints;
 use super::dynamics::{effective_tau, projected_unchecked};
 use super::projection::{build_g, factor_kz};
+use crate::actuation::{Actuation, joint_efforts};
 use crate::error::{Error, Result};
+use crate::integrate::{Integrator, Stepper};
 use crate::limits::{LimitEvent, LimitMode, LimitStops};
 use crate::model::Model;
-use crate::simulate::{Integrator, RK4_STAGES, StageBuffers, Trace};
+use crate::simulate::Trace;
 use crate::spatial::Real;
 
 /// Baumgarte gains: `k_stab = k - 2 alpha K qd - beta^2 phi` (both in 1/s).
@@ -57,27 +59,30 @@ impl Default for Baumgarte {
     }
 }
 
-/// Settings of [`LoopSimulator`].
+/// Settings of [`LoopSimulator`]; [`LoopSimOptions::default`] gives the value named in each
+/// field.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LoopSimOptions {
-    /// Time step (s).
+    /// Time step (s; default `1e-3`).
     pub dt: Real,
-    /// Integration scheme.
+    /// Integration scheme (default [`Integrator::Rk4`]).
     pub integrator: Integrator,
-    /// Baumgarte stabilisation (None: plain `K qdd = k`).
+    /// Baumgarte stabilisation (None: plain `K qdd = k`; default
+    /// [`Baumgarte::default`], `alpha = beta = 10 / s`).
     pub baumgarte: Option<Baumgarte>,
-    /// Project `q` and `qd` onto the constraints after each step.
+    /// Project `q` and `qd` onto the constraints after each step (default true).
     pub project: bool,
-    /// Settings of the position projection.
+    /// Settings of the position projection (default `tol = 1e-13`, `max_iterations = 20`).
     pub assembly: AssemblyOptions,
-    /// Apply the tree joints' viscous damping.
+    /// Apply the tree joints' viscous damping (default true).
     pub damping: bool,
-    /// Clamp the tree joints' and loop motors' efforts to their effort limits.
+    /// Clamp the tree joints' and loop motors' efforts to their effort limits (default true).
     pub saturate: bool,
-    /// Record every k-th step in [`simulate_looped`]'s trace (1 = every step).
+    /// Record every k-th step in [`simulate_looped`]'s trace (default 1: every step).
     pub record_every: usize,
-    /// Which joint limits act at the end of each step (default: position and velocity limits).
-    /// A position correction assembles the loops even with `project = false`.
+    /// Which joint limits act at the end of each step (default [`LimitMode::Enforce`]: position
+    /// and velocity limits). A position correction assembles the loops even with
+    /// `project = false`.
     pub limits: LimitMode,
 }
 
@@ -110,7 +115,7 @@ pub struct LoopSimulator {
     pub tau_loop: Vec<Real>,
     /// The tree joints' efforts at the start of the last step.
     pub tau_start: Vec<Real>,
-    rk: StageBuffers,
+    stepper: Stepper,
     tau_d: Vec<Real>,
     stops: LimitStops,
 }
@@ -132,7 +137,7 @@ impl LoopSimulator {
             tau: z(),
             tau_loop: vec![0.0; model.loop_joints.len()],
             tau_start: z(),
-            rk: StageBuffers::new(n),
+            stepper: Stepper::new(n),
             tau_d: z(),
             stops: LimitStops::with_mode(model, options.limits),
         }
@@ -143,6 +148,7 @@ impl LoopSimulator {
         self.stops.events()
     }
 
+    /// `qdd` at stage `s` into `qdd`, calling the controller; records the applied effort.
     fn stage<F>(
         &mut self,
         model: &Model,
@@ -151,6 +157,7 @@ impl LoopSimulator {
         qd: &[Real],
         control: &mut F,
         s: usize,
+        qdd: &mut [Real],
     ) -> Result<()>
     where
         F: FnMut(Real, &[Real], &[Real], &mut [Real], &mut [Real]),
@@ -174,20 +181,10 @@ impl LoopSimulator {
                 });
             }
         }
-        for k in 0..q.len() {
-            let mut u = self.tau[k];
-            if !u.is_finite() {
-                return Err(Error::Diverged { t, what: "control effort" });
-            }
-            if self.options.saturate {
-                let e = model.limits[k + 1].effort;
-                u = u.clamp(-e, e);
-                self.tau[k] = u;
-            }
-            if self.options.damping {
-                u -= model.damping[k + 1] * qd[k];
-            }
-            self.tau_d[k] = u;
+        let actuation = Actuation { saturate: self.options.saturate, damping: self.options.damping };
+        joint_efforts(model, actuation, t, qd, &mut self.tau, &mut self.tau_d)?;
+        if s == 0 {
+            self.tau_start.copy_from_slice(&self.tau);
         }
         let ld = &mut self.ld;
         evaluate_constraints(model, ld, q, qd)?;
@@ -204,7 +201,7 @@ impl LoopSimulator {
         build_g(ld);
         effective_tau(ld, &self.tau_d, &self.tau_loop);
         projected_unchecked(model, ld, qd)?;
-        self.rk.record(s, qd, ld.qdd.as_slice());
+        qdd.copy_from_slice(ld.qdd.as_slice());
         Ok(())
     }
 
@@ -227,26 +224,13 @@ impl LoopSimulator {
         crate::error::check_vec("q", q, n)?;
         crate::error::check_vec("qd", qd, n)?;
         let h = self.options.dt;
-        match self.options.integrator {
-            Integrator::SemiImplicitEuler => {
-                self.stage(model, t, q, qd, control, 0)?;
-                self.tau_start.copy_from_slice(&self.tau);
-                self.rk.euler_finish(h, q, qd);
-            }
-            Integrator::Rk4 => {
-                self.stage(model, t, q, qd, control, 0)?;
-                self.tau_start.copy_from_slice(&self.tau);
-                for (s, c) in RK4_STAGES {
-                    self.rk.stage_state(s, c * h, q, qd);
-                    let (q_s, qd_s) = (std::mem::take(&mut self.rk.q_s), std::mem::take(&mut self.rk.qd_s));
-                    let r = self.stage(model, t + c * h, &q_s, &qd_s, control, s);
-                    self.rk.q_s = q_s;
-                    self.rk.qd_s = qd_s;
-                    r?;
-                }
-                self.rk.rk4_finish(h, q, qd);
-            }
-        }
+        // the stages write these buffers while the integrator's are read: lend them out
+        let mut stepper = std::mem::take(&mut self.stepper);
+        let r = stepper.step(self.options.integrator, t, h, q, qd, |s, ts, q, qd, qdd| {
+            self.stage(model, ts, q, qd, control, s, qdd)
+        });
+        self.stepper = stepper;
+        r?;
         if q.iter().chain(qd.iter()).any(|x| !x.is_finite()) {
             return Err(Error::Diverged { t: t + h, what: "state" });
         }
@@ -323,29 +307,24 @@ where
             });
         }
     }
-    let mut q = q0.to_vec();
-    let mut qd = qd0.to_vec();
+    let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
+    let (mut q_before, mut qd_before) = (q0.to_vec(), qd0.to_vec());
     let every = options.record_every.max(1);
     let mut trace = Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() };
     for k in 0..steps {
         let t = k as Real * options.dt;
-        let (q_before, qd_before) = (q.clone(), qd.clone());
+        q_before.copy_from_slice(&q);
+        qd_before.copy_from_slice(&qd);
         sim.step(model, t, &mut q, &mut qd, &mut control)?;
         trace.events.extend_from_slice(sim.events());
         if k % every == 0 {
-            trace.t.push(t);
-            trace.q.extend_from_slice(&q_before);
-            trace.qd.extend_from_slice(&qd_before);
-            trace.tau.extend_from_slice(&sim.tau_start);
+            trace.record(t, &q_before, &qd_before, &sim.tau_start);
         }
     }
     let t_end = steps as Real * options.dt;
     let mut tau = vec![0.0; n];
     let mut tau_loop = vec![0.0; model.loop_joints.len()];
     control(t_end, &q, &qd, &mut tau, &mut tau_loop);
-    trace.t.push(t_end);
-    trace.q.extend_from_slice(&q);
-    trace.qd.extend_from_slice(&qd);
-    trace.tau.extend_from_slice(&tau);
+    trace.record(t_end, &q, &qd, &tau);
     Ok(trace)
 }
