@@ -26,54 +26,20 @@
 //! joint angles alone, as the algorithms call it first (`sincos_libm`: `n` calls of the C
 //! library's, `f64::sin_cos`).
 //!
-//! A counting global allocator measures `Data`'s heap and checks that no timed loop allocates.
-// A `GlobalAlloc` implementation is `unsafe` by definition; it only forwards to `System`.
-#![allow(unsafe_code)]
+//! The workspace's counting global allocator ([`planar_testkit::Counting`]) measures `Data`'s
+//! heap and checks that no timed loop allocates.
 
 use planar::balance::BalanceSystem;
 use planar::multibody::{
     Data, ExternalForces, Model, aba, bias_forces, center_of_mass, crba, crba_rows, forward_dynamics_crba,
     forward_kinematics, ltdl_factor, ltdl_solve, models, rnea, spatial::trig,
 };
-use std::alloc::{GlobalAlloc, Layout, System};
+use planar_testkit::SplitMix64;
 use std::hint::black_box;
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-/// Forwards to the system allocator and counts the bytes and calls requested.
-struct Counting;
-
-static BYTES: AtomicUsize = AtomicUsize::new(0);
-static CALLS: AtomicUsize = AtomicUsize::new(0);
-
-// SAFETY: every method forwards to `System` with the caller's arguments unchanged.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        BYTES.fetch_add(layout.size(), Ordering::Relaxed);
-        CALLS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        BYTES.fetch_add(layout.size(), Ordering::Relaxed);
-        CALLS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged.
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        // SAFETY: forwarded unchanged.
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        BYTES.fetch_add(new_size, Ordering::Relaxed);
-        CALLS.fetch_add(1, Ordering::Relaxed);
-        // SAFETY: forwarded unchanged.
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: planar_testkit::Counting = planar_testkit::Counting;
 
 /// The mechanisms of the comparison, named as in `pinocchio.cpp`.
 fn mechanisms() -> Vec<(String, Model)> {
@@ -82,23 +48,6 @@ fn mechanisms() -> Vec<(String, Model)> {
     m.push(("biped".into(), models::sagittal_biped()));
     m.push(("triple".into(), models::triple_pendulum()));
     m
-}
-
-/// splitmix64, the same stream as `pinocchio.cpp`.
-struct SplitMix(u64);
-
-impl SplitMix {
-    fn next(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-    /// Uniform in [-1, 1).
-    fn uniform(&mut self) -> f64 {
-        (self.next() >> 11) as f64 * (1.0 / 9_007_199_254_740_992.0) * 2.0 - 1.0
-    }
 }
 
 /// States cycled in every timed loop (a power of two).
@@ -115,13 +64,14 @@ struct States {
 }
 
 fn make_states(n: usize) -> States {
-    let mut rng = SplitMix(0x5EED_0000 + n as u64);
+    // splitmix64, the same stream as `pinocchio.cpp`
+    let mut rng = SplitMix64(0x5EED_0000 + n as u64);
     let mut st = States { q: vec![], qd: vec![], qdd: vec![], tau: vec![] };
     for _ in 0..K {
-        st.q.push((0..n).map(|_| std::f64::consts::PI * rng.uniform()).collect());
-        st.qd.push((0..n).map(|_| rng.uniform()).collect());
-        st.qdd.push((0..n).map(|_| rng.uniform()).collect());
-        st.tau.push((0..n).map(|_| rng.uniform()).collect());
+        st.q.push((0..n).map(|_| std::f64::consts::PI * rng.uniform(-1.0, 1.0)).collect());
+        st.qd.push((0..n).map(|_| rng.uniform(-1.0, 1.0)).collect());
+        st.qdd.push((0..n).map(|_| rng.uniform(-1.0, 1.0)).collect());
+        st.tau.push((0..n).map(|_| rng.uniform(-1.0, 1.0)).collect());
     }
     st
 }
@@ -140,7 +90,7 @@ fn measure(mut f: impl FnMut(usize)) -> (f64, f64, usize) {
         iters *= 2;
     }
     let mut per_call = Vec::with_capacity(BATCHES);
-    let calls0 = CALLS.load(Ordering::Relaxed);
+    let calls0 = planar_testkit::count();
     for _ in 0..BATCHES {
         let t0 = Instant::now();
         for i in 0..iters {
@@ -149,7 +99,7 @@ fn measure(mut f: impl FnMut(usize)) -> (f64, f64, usize) {
         per_call.push(t0.elapsed().as_nanos() as f64 / iters as f64);
     }
     // the Vec above was allocated before `calls0`; pushes stay within its capacity
-    let allocs = CALLS.load(Ordering::Relaxed) - calls0;
+    let allocs = planar_testkit::count() - calls0;
     per_call.sort_by(f64::total_cmp);
     (per_call[BATCHES / 2], per_call[0], allocs)
 }
@@ -589,9 +539,9 @@ fn check_all(mechs: &[(String, Model)]) {
 
 fn memory_all(mechs: &[(String, Model)]) {
     for (name, model) in mechs {
-        let (b0, c0) = (BYTES.load(Ordering::Relaxed), CALLS.load(Ordering::Relaxed));
+        let (b0, c0) = (planar_testkit::bytes(), planar_testkit::count());
         let data = black_box(Data::new(model));
-        let (b1, c1) = (BYTES.load(Ordering::Relaxed), CALLS.load(Ordering::Relaxed));
+        let (b1, c1) = (planar_testkit::bytes(), planar_testkit::count());
         println!("MEMORY,ours,{name},{},{},{},{}", model.nv(), std::mem::size_of::<Data>(), b1 - b0, c1 - c0);
         drop(data);
     }

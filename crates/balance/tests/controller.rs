@@ -70,7 +70,7 @@ fn com_acceleration(model: &Model, data: &mut Data, q: &[Real], qd: &[Real], qdd
 fn torques_reproduce_the_commanded_motion() {
     let mut rng = Rng(31337);
     for case in 0..40 {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, case % 2 == 0);
         let g = random_g(&mut rng, n - 1);
         let sys = BalanceSystem::new(&model, "s", Mapping::new(g.clone()).unwrap()).unwrap();
@@ -119,7 +119,7 @@ fn torques_reproduce_the_commanded_motion() {
 fn matches_a_dense_solve_of_eq_42() {
     let mut rng = Rng(5);
     for _ in 0..30 {
-        let n = 2 + rng.index(5);
+        let n = 2 + rng.below(5);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
         let sys = BalanceSystem::new(&model, "s", Mapping::new(g.clone()).unwrap()).unwrap();
@@ -331,7 +331,7 @@ fn closed_loop_polynomial_is_the_placed_one() {
     let mut worst_distinct: Real = 0.0;
     let mut worst_repeated: Real = 0.0;
     for case in 0..40 {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, case % 2 == 0);
         let mut sys =
             BalanceSystem::new(&model, "s", Mapping::new(random_g(&mut rng, n - 1)).unwrap()).unwrap();
@@ -380,7 +380,7 @@ fn closed_loop_polynomial_is_the_placed_one() {
 fn feedforward_options_and_y3_poles() {
     let mut rng = Rng(1618);
     for case in 0..24 {
-        let n = 3 + rng.index(4);
+        let n = 3 + rng.below(4);
         let model = random_robot(&mut rng, n, false);
         let g = random_g(&mut rng, n - 1);
         let (q, qd) = random_state(&mut rng, n);
@@ -533,7 +533,7 @@ fn docs_worked_example_balances() {
 fn switching_g_keeps_commands_and_state_consistent() {
     let mut rng = Rng(1357);
     for _ in 0..20 {
-        let n = 2 + rng.index(5);
+        let n = 2 + rng.below(5);
         let from = Mapping::new(random_g(&mut rng, n)).unwrap();
         let to = Mapping::new(random_g(&mut rng, n)).unwrap();
         let mut r = Reference::zero(n);

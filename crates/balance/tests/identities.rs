@@ -28,7 +28,7 @@ fn time_constant_and_plant_gains_identities() {
     let mut rng = Rng(0x1234_5678_9abc_def1);
     let mut checked_real = 0;
     for _ in 0..CASES {
-        let n = 3 + rng.index(5);
+        let n = 3 + rng.below(5);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
         let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
@@ -88,7 +88,7 @@ fn time_constant_and_plant_gains_identities() {
 fn momenta_and_their_derivatives() {
     let mut rng = Rng(42);
     for _ in 0..CASES {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, true);
         let mut sys = BalanceSystem::with_identity(&model, "s").unwrap();
         let (q, qd) = random_state(&mut rng, n);
@@ -127,7 +127,7 @@ fn velocity_gain_is_the_impulse_response_of_the_com() {
     // on y2 alone) move the centre of mass at Gv.
     let mut rng = Rng(7);
     for _ in 0..CASES {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, false);
         let g = random_g(&mut rng, n - 1);
         let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g.clone()).unwrap()).unwrap();
@@ -155,7 +155,7 @@ fn velocity_gain_of_a_combination_is_the_difference() {
     // section 5: with G's first column (1, -1), Gv(y2) = Gv(q2) - Gv(q3)
     let mut rng = Rng(99);
     for _ in 0..CASES {
-        let n = 3 + rng.index(4);
+        let n = 3 + rng.below(4);
         let model = random_robot(&mut rng, n, false);
         let mut dir = vec![0.0; n - 1];
         dir[0] = 1.0;
@@ -171,7 +171,7 @@ fn velocity_gain_of_a_combination_is_the_difference() {
 fn y1_dot_is_the_derivative_along_the_motion() {
     let mut rng = Rng(2024);
     for _ in 0..CASES {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
         let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
@@ -256,7 +256,7 @@ fn worst_identity_errors() {
     // Y1 = c_y/(I Gv), L = summed angular momentum, Gv_joints against single-joint systems
     let mut worst = [0.0 as Real; 8];
     for _ in 0..200 {
-        let n = 2 + rng.index(7);
+        let n = 2 + rng.below(7);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
         let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();

@@ -20,7 +20,7 @@ use planar_multibody::{
 fn joint_zero_is_added_and_the_users_model_is_untouched() {
     let mut rng = Rng(0x5eed_0001);
     for case in 0..30 {
-        let n = 2 + rng.index(6);
+        let n = 2 + rng.below(6);
         let mut model = random_robot(&mut rng, n, true);
         let sign = if case % 3 == 2 {
             // a clockwise support (a URDF axis pointing into the page)
@@ -88,7 +88,7 @@ fn floating_robot(rng: &mut Rng, n: usize) -> Model {
     b.add_floating_base("torso", "world", Inertia::new(3.0, [0.0, 0.15], 0.08)).unwrap();
     let mut names = vec!["torso".to_string()];
     for k in 0..n {
-        let parent = names[rng.index(names.len())].clone();
+        let parent = names[rng.below(names.len())].clone();
         let name = format!("l{k}");
         let spec = JointSpec::revolute(&format!("j{k}")).at_pose(
             rng.uniform(-0.1, 0.1),

@@ -5,15 +5,7 @@
 use planar_multibody::reroot::{JointOrigin, RerootOptions, reroot};
 use planar_multibody::*;
 
-struct Rng(u64);
-impl Rng {
-    fn uniform(&mut self, a: Real, b: Real) -> Real {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        a + (b - a) * ((self.0 >> 11) as Real / (1u64 << 53) as Real)
-    }
-}
+use planar_testkit::SplitMix64 as Rng;
 
 /// A random branched robot on a planar floating base, with rotated joint frames, offset centres
 /// of mass, a welded foot link, prismatic and revolute joints.

@@ -3,26 +3,8 @@
 
 use planar_multibody::{Data, Inertia, JointSpec, Model, ModelBuilder, Real, center_of_mass};
 
-/// A small deterministic generator (xorshift64*).
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    /// Uniform in [a, b).
-    pub fn uniform(&mut self, a: Real, b: Real) -> Real {
-        a + (b - a) * ((self.next_u64() >> 11) as Real / (1u64 << 53) as Real)
-    }
-    pub fn index(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
+/// The shared seeded generator of the tests (SplitMix64).
+pub use planar_testkit::SplitMix64 as Rng;
 
 /// A random upright tree of `n` bodies standing on the revolute support `s` (body 1): random
 /// parents, joint placements, masses, centres of mass and rotational inertias; joints are
@@ -39,7 +21,7 @@ pub fn random_robot(rng: &mut Rng, n: usize, allow_prismatic: bool) -> Model {
     let i0 = inertia(rng);
     b.add_body("b1", "world", JointSpec::revolute("s"), i0).unwrap();
     for k in 2..=n {
-        let parent = if k == 2 { 1 } else { 1 + rng.index(k - 1) };
+        let parent = if k == 2 { 1 } else { 1 + rng.below(k - 1) };
         let spec_name = format!("j{k}");
         let joint = if allow_prismatic && k > 2 && rng.uniform(0.0, 1.0) < 0.2 {
             let a = rng.uniform(-1.0, 1.0);
