@@ -4,7 +4,7 @@
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
-use planar::balance::{BalanceSystem, Controller, Reference, Settings};
+use planar::balance::{BalanceSystem, Controller, Reference, Settings, Workspace, plant_gains};
 use planar::multibody::{Data, crba, crba_rows, models};
 use std::hint::black_box;
 
@@ -33,12 +33,13 @@ fn bench(c: &mut Criterion) {
                 crba(&aug, &mut data, black_box(&q)).unwrap();
             })
         });
-        let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+        let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+        let mut ws = Workspace::new(&sys);
         let qu = &q[1..];
         let qd = vec![0.05; n];
         group.bench_with_input(BenchmarkId::new("plant_gains_update", n), &n, |b, _| {
             b.iter(|| {
-                sys.update(black_box(qu), &qd).unwrap();
+                plant_gains(&sys, &mut ws, black_box(qu), &qd).unwrap();
             })
         });
         let mut ctrl =

@@ -9,7 +9,9 @@
 //! Run: `cargo run --release --example four_bar_knee`.
 
 use planar::balance::robots::four_bar_knee;
-use planar::balance::{BalanceSystem, Controller, Mapping, Poles, Reference, Settings};
+use planar::balance::{
+    BalanceSystem, Controller, Mapping, Poles, Reference, Settings, Workspace, plant_gains,
+};
 use planar::multibody::loops::{Independent, LoopData, LoopSimOptions, LoopSimulator};
 use planar::multibody::{Data, center_of_mass};
 
@@ -18,19 +20,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut q = vec![0.0; model.nv()];
     let mut qd = vec![0.0; model.nv()];
     // which coordinate balances best: the larger |Gv|
-    let mut probe = BalanceSystem::with_loops(&model, "ankle", Mapping::identity(2)?, &["knee", "hip"])?;
-    let gv = probe.update(&q, &qd)?.gv_joints.clone();
+    let probe = BalanceSystem::with_loops(&model, "ankle", Mapping::identity(2)?, &["knee", "hip"])?;
+    let mut ws = Workspace::new(&probe);
+    let gv = plant_gains(&probe, &mut ws, &q, &qd)?.gv_joints.clone();
     let k = if gv[0].abs() >= gv[1].abs() { 0 } else { 1 };
     let names = ["knee", "hip"];
     println!("velocity gains: knee {:.4} m, hip {:.4} m -> y2 = {}", gv[0], gv[1], names[k]);
     let sys = BalanceSystem::with_loops(&model, "ankle", Mapping::single_joint(2, k)?, &names)?;
-    let tc = probe.gains().tc.real().ok_or("the leg is not upright")?;
-    println!(
-        "Tc = {tc:.4} s, Y1 = {:.3}, suggested p {:.2}..{:.2} rad/s",
-        probe.gains().y1,
-        1.2 / tc,
-        1.5 / tc
-    );
+    let tc = ws.gains().tc.real().ok_or("the leg is not upright")?;
+    println!("Tc = {tc:.4} s, Y1 = {:.3}, suggested p {:.2}..{:.2} rad/s", ws.gains().y1, 1.2 / tc, 1.5 / tc);
     // p in the middle of the paper's suggested range
     let p = 1.35 / tc;
     let mut ctrl = Controller::new(sys, Settings { poles: Poles::Repeated(p), ..Default::default() })?;
@@ -64,7 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         max_tau = max_tau.max(out.tau.iter().fold(0.0f64, |m, x| m.max(x.abs())));
         min_fy = min_fy.min(out.ground.fy);
         if s % 1000 == 0 {
-            let y = &ctrl.system().gains().y;
+            let y = &ctrl.plant_gains().y;
             println!("t = {t:.1} s: y2 = {:+.4}, y3 = {:+.4}, Lddd = {:+.3}", y[0], y[1], out.l_ddd);
         }
     }

@@ -257,13 +257,14 @@ fn urdf_robot_that_needs_reducing() {
     let v: serde_json::Value = serde_json::from_str(&out).unwrap();
     let support = r.model.joint_names()[1].clone();
     let na = n - 1;
-    let mut sys = planar::balance::BalanceSystem::new(
+    let sys = planar::balance::BalanceSystem::new(
         &r.model,
         &support,
         planar::balance::Mapping::identity(na).unwrap(),
     )
     .unwrap();
-    let g = sys.update(&vec![0.0; n], &vec![0.0; n]).unwrap().clone();
+    let mut ws = planar::balance::Workspace::new(&sys);
+    let g = planar::balance::plant_gains(&sys, &mut ws, &vec![0.0; n], &vec![0.0; n]).unwrap().clone();
     assert_eq!(v["joints"].as_array().unwrap().len(), n);
     assert!((v["mass"].as_f64().unwrap() - 24.1).abs() < 1e-12);
     assert!((v["mass"].as_f64().unwrap() - g.mass).abs() < 1e-12);

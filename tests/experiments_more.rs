@@ -8,7 +8,9 @@ use planar::balance::Error;
 use planar::balance::commands::{Command, Segment, Shape, Smoothness};
 use planar::balance::experiment::{Experiment, ExperimentSpec, ModelError, run};
 use planar::balance::robots::four_bar_knee;
-use planar::balance::{BalanceSystem, Controller, Mapping, Poles, Reference, Settings};
+use planar::balance::{
+    BalanceSystem, Controller, Mapping, Poles, Reference, Settings, Workspace, plant_gains,
+};
 use planar::multibody::loops::{Independent, LoopData, LoopSimOptions, LoopSimulator, constraint_residual};
 use planar::multibody::{Data, center_of_mass};
 use planar::scenario::Scenario;
@@ -20,12 +22,12 @@ fn hand_written_run() -> (Vec<f64>, f64, f64, f64) {
     let (mut q, mut qd) = (vec![0.0; model.nv()], vec![0.0; model.nv()]);
     let names = ["knee", "hip"];
     // y2 = the knee (the larger velocity gain at the upright pose), y3 = the hip
-    let mut probe =
-        BalanceSystem::with_loops(&model, "ankle", Mapping::identity(2).unwrap(), &names).unwrap();
-    let gv = probe.update(&q, &qd).unwrap().gv_joints.clone();
+    let probe = BalanceSystem::with_loops(&model, "ankle", Mapping::identity(2).unwrap(), &names).unwrap();
+    let mut ws = Workspace::new(&probe);
+    let gv = plant_gains(&probe, &mut ws, &q, &qd).unwrap().gv_joints.clone();
     let k = if gv[0].abs() >= gv[1].abs() { 0 } else { 1 };
     assert_eq!(k, 0, "the knee has the larger velocity gain: {gv:?}");
-    let tc = probe.gains().tc.real().expect("upright");
+    let tc = ws.gains().tc.real().expect("upright");
     let p = 1.35 / tc;
     eprintln!("upright: Tc = {tc} s, p = 1.35 / Tc = {p} rad/s");
     let sys =

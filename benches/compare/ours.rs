@@ -29,7 +29,7 @@
 //! The workspace's counting global allocator ([`planar_testkit::Counting`]) measures `Data`'s
 //! heap and checks that no timed loop allocates.
 
-use planar::balance::BalanceSystem;
+use planar::balance::{BalanceSystem, Workspace, plant_gains};
 use planar::multibody::{
     Data, ExternalForces, Model, aba, bias_forces, center_of_mass, crba, crba_rows, forward_dynamics_crba,
     forward_kinematics, ltdl_factor, ltdl_solve, models, rnea, spatial::trig,
@@ -300,12 +300,13 @@ fn phases(mechs: &[(String, Model)]) {
         );
         // the balance crate's whole plant-gain update (eqs. 5, 8-12, 18-25, 35-40), where the
         // mechanism stands on a revolute joint on the fixed base (not the floating biped)
-        if let Ok(mut sys) = BalanceSystem::with_identity(model, &model.joint_names()[1]) {
+        if let Ok(sys) = BalanceSystem::with_identity(model, &model.joint_names()[1]) {
+            let mut ws = Workspace::new(&sys);
             line(
                 "balance_update",
                 name,
                 measure(|k| {
-                    black_box(sys.update(&st.q[k], &st.qd[k]).unwrap());
+                    black_box(plant_gains(&sys, &mut ws, &st.q[k], &st.qd[k]).unwrap());
                 }),
             );
         }

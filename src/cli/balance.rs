@@ -212,7 +212,7 @@ pub fn run(args: Args) -> super::CliResult {
     }
     let mut ctrl = Controller::new(sys, settings).map_err(|e| e.to_string())?;
     let out = ctrl.step(0.0, &q, &qd, &reference).map_err(|e| e.to_string())?.clone();
-    let pg = ctrl.system().gains().clone();
+    let pg = ctrl.plant_gains().clone();
     let report = to_json(&model, &support, ctrl.mapping(), &pg, &out, args.p);
     if let Some(path) = first_non_finite(&report, "") {
         return Err(format!(

@@ -25,8 +25,9 @@
 //! optional low-pass filter (sampled, see [`LowPass`]), so it can be called at every stage of
 //! an integrator.
 
+use crate::commands::{Command, CommandSample};
 use crate::error::{Error, Result};
-use crate::gains::PlantGains;
+use crate::gains::{PlantGains, Workspace, plant_gains};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
@@ -51,6 +52,51 @@ impl Reference {
     /// Hold the positions `y` (`[y2, y3...]`) still.
     pub fn hold(y: &[Real]) -> Self {
         Reference { y2: [y[0], 0.0, 0.0, 0.0], y3: y[1..].iter().map(|&p| [p, 0.0, 0.0]).collect() }
+    }
+
+    /// The commands `y2c` and `y3c` (one per y3 coordinate) at time `t`: y2's value, velocity,
+    /// acceleration and jerk, each y3's value, velocity and acceleration. Allocates the y3 rows;
+    /// [`Reference::set_commands`] fills an existing reference.
+    pub fn from_commands(y2: &Command, y3: &[Command], t: Real) -> Self {
+        let mut r = Reference::zero(y3.len() + 1);
+        r.fill(y2, y3, t);
+        r
+    }
+
+    /// [`Reference::from_commands`] in place, allocating nothing. Errors unless `y3` has one
+    /// command per y3 coordinate of this reference (then nothing is written).
+    pub fn set_commands(&mut self, y2: &Command, y3: &[Command], t: Real) -> Result<()> {
+        if y3.len() != self.y3.len() {
+            return Err(MbError::SizeMismatch {
+                what: "y3 commands",
+                expected: self.y3.len(),
+                got: y3.len(),
+            }
+            .into());
+        }
+        self.fill(y2, y3, t);
+        Ok(())
+    }
+
+    /// Writes the commands at `t` (`y3` as long as `self.y3`).
+    fn fill(&mut self, y2: &Command, y3: &[Command], t: Real) {
+        let c = y2.eval(t);
+        self.y2 = [c.pos, c.vel, c.acc, c.jerk];
+        for (r, cmd) in self.y3.iter_mut().zip(y3) {
+            let c = cmd.eval(t);
+            *r = [c.pos, c.vel, c.acc];
+        }
+    }
+
+    /// The y2 command as a sample (`pos`, `vel`, `acc`, `jerk` of `y2`).
+    pub fn y2_sample(&self) -> CommandSample {
+        let [pos, vel, acc, jerk] = self.y2;
+        CommandSample { pos, vel, acc, jerk }
+    }
+
+    /// The command of y3 coordinate `k` (0-based) as a sample (its jerk is not used: 0).
+    pub fn y3_sample(&self, k: usize) -> Option<CommandSample> {
+        self.y3.get(k).map(|&[pos, vel, acc]| CommandSample { pos, vel, acc, jerk: 0.0 })
     }
 
     /// The same commanded joint motion in the coordinates of another mapping, for a switch of G
@@ -379,6 +425,8 @@ pub struct Output {
 #[derive(Clone, Debug)]
 pub struct Controller {
     system: BalanceSystem,
+    /// The plant model's buffers; after a step its gains and inverse dynamics.
+    ws: Workspace,
     settings: Settings,
     polynomial: [Real; 4],
     out: Output,
@@ -433,12 +481,24 @@ impl Controller {
             ground: GroundReaction::default(),
             diagnostics: Diagnostics { effort_exceeded: vec![false; n], ..Default::default() },
         };
-        Ok(Controller { system, settings, polynomial, out, ydd3: vec![0.0; na], filter: None })
+        let ws = Workspace::new(&system);
+        Ok(Controller { system, ws, settings, polynomial, out, ydd3: vec![0.0; na], filter: None })
     }
 
-    /// The balance system (plant gains of the last step in [`BalanceSystem::gains`]).
+    /// The balance system.
     pub fn system(&self) -> &BalanceSystem {
         &self.system
+    }
+
+    /// The plant gains of the last step (zero before the first).
+    pub fn plant_gains(&self) -> &PlantGains {
+        self.ws.gains()
+    }
+
+    /// The plant model's buffers (after a step: the gains, and the augmented model's inverse
+    /// dynamics in [`Workspace::augmented_data`]).
+    pub fn workspace(&self) -> &Workspace {
+        &self.ws
     }
 
     /// The settings.
@@ -491,13 +551,14 @@ impl Controller {
             return Err(MbError::NonFinite { what: "time", at: Location::Argument("t") }.into());
         }
         // 1. plant
-        self.system.update(q, qd)?;
-        let sys = &mut self.system;
-        let pg: &PlantGains = &sys.gains;
-        let g = sys.g;
+        let sys = &self.system;
+        let ws = &mut self.ws;
+        plant_gains(sys, ws, q, qd)?;
+        let pg: &PlantGains = &ws.gains;
+        let g = sys.gravity();
         // 2. gains
         let ell = pg.gyration_radius();
-        if pg.com[1].abs() <= sys.tol.cy_error * ell {
+        if pg.com[1].abs() <= sys.tolerances().cy_error * ell {
             return Err(Error::ZeroY1 { y1: pg.y1, cy: pg.com[1] });
         }
         let k = Gains::from_polynomial(self.polynomial, pg.y1, pg.y2)
@@ -553,19 +614,20 @@ impl Controller {
         for (j, r) in reference.y3.iter().enumerate() {
             self.ydd3[j + 1] = r[2] + kv * (r[1] - pg.yd[j + 1]) + kp * (r[0] - pg.y[j + 1]);
         }
-        // 6. eq. 42 rows 0 and 1: RNEA with qdd1 = ydd2 = 0 (both RNEAs at the poses of `update`)
+        // 6. eq. 42 rows 0 and 1: RNEA with qdd1 = ydd2 = 0 (both RNEAs at the poses of the
+        // plant's evaluation)
         let (h01, h11, h02, h12, d) = (pg.h01, pg.h11, pg.h02, pg.h12, pg.d);
-        let n = sys.user.nv();
-        sys.qdd_aug[0] = 0.0;
-        sys.qdd_aug[1] = 0.0;
-        let mut rest = std::mem::take(&mut sys.qdd_aug);
-        sys.rest_acc_from_y(&self.ydd3, &mut rest[2..]);
-        sys.qdd_aug = rest;
-        let poses = sys
+        let support = pg.support;
+        let (low_velocity_gain, low_y1) = (pg.low_velocity_gain, pg.low_y1);
+        let n = sys.nv();
+        let aug = sys.augmented_model();
+        ws.qdd_aug[0] = 0.0;
+        ws.qdd_aug[1] = 0.0;
+        ws.rest_acc_from_y(sys, &self.ydd3);
+        let poses = ws
             .poses
             .ok_or(planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" })?;
-        let r =
-            rnea_at_poses(&sys.aug, &mut sys.data, poses, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
+        let r = rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
         let b0 = tau0 - r[0];
         let b1 = -r[1];
         // [h01 h02; h11 h12] [qdd1; ydd2] = [b0; b1], determinant h01 h12 - h02 h11 = D
@@ -573,11 +635,9 @@ impl Controller {
         let ydd2 = (h01 * b1 - h11 * b0) / d;
         self.ydd3[0] = ydd2;
         // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43 by inverse dynamics
-        sys.qdd_aug[1] = qdd1;
-        let mut rest = std::mem::take(&mut sys.qdd_aug);
-        sys.rest_acc_from_y(&self.ydd3, &mut rest[2..]);
-        sys.qdd_aug = rest;
-        rnea_at_poses(&sys.aug, &mut sys.data, poses, &sys.qd_aug, &sys.qdd_aug, ExternalForces::None)?;
+        ws.qdd_aug[1] = qdd1;
+        ws.rest_acc_from_y(sys, &self.ydd3);
+        rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
         let out = &mut self.out;
         out.gains = k;
         out.polynomial = self.polynomial;
@@ -586,39 +646,39 @@ impl Controller {
         out.l_ddd = l_ddd;
         out.tau0 = tau0;
         out.ydd.copy_from_slice(&self.ydd3);
-        out.qdd.copy_from_slice(&sys.qdd_aug[1..]);
-        out.qdd[0] *= sys.support_sign;
+        out.qdd.copy_from_slice(&ws.qdd_aug[1..]);
+        out.qdd[0] *= sys.support_sign();
         out.tau[0] = 0.0;
-        match &sys.loops {
-            None => {
-                out.tau[1..].copy_from_slice(&sys.data.tau().as_slice()[2..]);
-                sys.mapping.u_from_tau(&out.tau[1..], &mut out.u);
-            }
-            Some(lp) => {
+        let tau_tree = &ws.data.tau().as_slice()[2..];
+        match (sys.loop_part(), &ws.loops) {
+            (Some(lp), Some(lw)) => {
                 // projected onto the independent coordinates: u_z = P^T tau_tree; the actuators
                 // sit at the independent joints, the dependent joints are passive
                 out.tau.fill(0.0);
-                let tau_tree = &sys.data.tau().as_slice()[2..];
                 for (k, &i) in lp.za_idx.iter().enumerate() {
                     let mut s = 0.0;
                     for (j, t) in tau_tree.iter().enumerate() {
-                        s += sys.p_mat[(j, k)] * t;
+                        s += lw.p_mat[(j, k)] * t;
                     }
-                    sys.uz[k] = s;
+                    ws.uz[k] = s;
                     out.tau[i] = s;
                 }
-                sys.mapping.u_from_tau(&sys.uz, &mut out.u);
+                sys.mapping().u_from_tau(&ws.uz, &mut out.u);
+            }
+            _ => {
+                out.tau[1..].copy_from_slice(tau_tree);
+                sys.mapping().u_from_tau(&out.tau[1..], &mut out.u);
             }
         }
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
         // axes of the world) to the robot
-        let f: Force = sys.data.x_world()[1].inv_apply_force(&sys.data.f()[1]);
+        let f: Force = ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]);
         let fy = f.fy;
         let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
-        out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(pg.support), friction_needed };
+        out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(support), friction_needed };
         let dg = &mut out.diagnostics;
-        dg.low_velocity_gain = pg.low_velocity_gain;
-        dg.low_y1 = pg.low_y1;
+        dg.low_velocity_gain = low_velocity_gain;
+        dg.low_y1 = low_y1;
         dg.lifts_off = fy.is_nan() || fy <= 0.0;
         dg.slips = match self.settings.friction {
             Some(mu) => friction_needed.is_nan() || friction_needed > mu,
@@ -626,7 +686,7 @@ impl Controller {
         };
         dg.effort_exceeded[0] = false;
         for i in 1..n {
-            dg.effort_exceeded[i] = out.tau[i].abs() > sys.user.limits()[i + 1].effort;
+            dg.effort_exceeded[i] = out.tau[i].abs() > sys.model().limits()[i + 1].effort;
         }
         Ok(&self.out)
     }

@@ -1127,10 +1127,10 @@ impl Experiment {
                         .map(|mu| FallKind::Slip { needed: friction, available: mu })
                 };
             if let Some(kind) = kind {
-                self.fall = Some(Fall { t, kind, gv_y2: self.controller.system().gains().gv });
+                self.fall = Some(Fall { t, kind, gv_y2: self.controller.plant_gains().gv });
             }
         }
-        let pg = self.controller.system().gains();
+        let pg = self.controller.plant_gains();
         let (lvg, ly1) = (pg.low_velocity_gain, pg.low_y1);
         if lvg {
             self.warn(
@@ -1154,7 +1154,7 @@ impl Experiment {
         if !record {
             return;
         }
-        let pg = self.controller.system().gains();
+        let pg = self.controller.plant_gains();
         let na = self.act.len();
         let c = self.cols;
         let row = &mut self.row;
@@ -1305,7 +1305,7 @@ impl Experiment {
                 self.fall = Some(Fall {
                     t,
                     kind: FallKind::Controller { message: e.to_string() },
-                    gv_y2: self.controller.system().gains().gv,
+                    gv_y2: self.controller.plant_gains().gv,
                 });
                 return false;
             }
@@ -1327,7 +1327,7 @@ impl Experiment {
             self.fall = Some(Fall {
                 t,
                 kind: FallKind::Controller { message },
-                gv_y2: self.controller.system().gains().gv,
+                gv_y2: self.controller.plant_gains().gv,
             });
             return false;
         }
@@ -1342,7 +1342,7 @@ impl Experiment {
                 self.fall = Some(Fall {
                     t: t + c * h,
                     kind: FallKind::Controller { message },
-                    gv_y2: self.controller.system().gains().gv,
+                    gv_y2: self.controller.plant_gains().gv,
                 });
                 return false;
             }
@@ -1355,11 +1355,8 @@ impl Experiment {
         }
         self.step_index += 1;
         if self.q.iter().chain(&self.qd).any(|x| !x.is_finite()) {
-            self.fall = Some(Fall {
-                t: self.t(),
-                kind: FallKind::Diverged,
-                gv_y2: self.controller.system().gains().gv,
-            });
+            self.fall =
+                Some(Fall { t: self.t(), kind: FallKind::Diverged, gv_y2: self.controller.plant_gains().gv });
             return false;
         }
         // 4. a looped plant back onto its constraints, then the joints' limit stops
@@ -1367,7 +1364,7 @@ impl Experiment {
             self.fall = Some(Fall {
                 t: self.t(),
                 kind: FallKind::Controller { message: format!("plant: {e}") },
-                gv_y2: self.controller.system().gains().gv,
+                gv_y2: self.controller.plant_gains().gv,
             });
             return false;
         }
@@ -1375,7 +1372,7 @@ impl Experiment {
             self.fall = Some(Fall {
                 t: self.t(),
                 kind: FallKind::Controller { message: format!("joint limits: {e}") },
-                gv_y2: self.controller.system().gains().gv,
+                gv_y2: self.controller.plant_gains().gv,
             });
             return false;
         }

@@ -18,13 +18,24 @@
 //!    summed over subtrees and `s_j dot = v_j x s_j`, `H_ij dot = s_i . (I^c_j dot s_j +
 //!    I^c_j s_j dot)` (`s_0`, `s_1` are fixed), then the quotient rule on `Y1 = H01 / D`.
 //!
+//! The gains are a function of the system and the state, [`plant_gains`]`(&system, &mut
+//! workspace, q, qd)`, which writes into a [`Workspace`] (the buffers of one evaluation: the
+//! augmented model's `Data`, the rows, their derivatives, the loop projection at the state) and
+//! returns a borrow of the result, as the multibody algorithms do with `(&Model, &mut Data)`.
+//!
 //! Cost: O(n) for the model quantities (no full H is formed), plus O(n_a^2) for the mapping.
+//! Nothing is allocated after [`Workspace::new`] (for loops, the projection's own buffers are
+//! in the workspace too).
 
 use crate::error::{Error, Result};
 use crate::system::BalanceSystem;
+pub use crate::system::Tolerances;
+use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
-use planar_multibody::loops::projection;
-use planar_multibody::{Inertia, Real, body_point_velocity, crba_rows_at_poses, forward_kinematics_vel};
+use planar_multibody::loops::{LoopData, projection};
+use planar_multibody::{
+    Data, Inertia, Poses, Real, body_point_velocity, crba_rows_at_poses, forward_kinematics_vel,
+};
 
 /// The natural time constant of toppling, `Tc^2 = I / (m g c_y)` (eq. 16).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -46,27 +57,6 @@ impl TimeConstant {
             TimeConstant::Real(t) => Some(t),
             _ => None,
         }
-    }
-}
-
-/// Thresholds of the diagnostics, relative to the radius of gyration about the support,
-/// `l = sqrt(I / m)`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tolerances {
-    /// `|Gv| < gv_error * l` is an error ([`Error::NoVelocityGain`]).
-    pub gv_error: Real,
-    /// `|Gv| < gv_warn * l` is a warning (the robot can hardly balance with this y2).
-    pub gv_warn: Real,
-    /// `|c_y| < cy_error * l` makes Y1 zero: `Tc` is unbounded and the gains fail
-    /// ([`Error::ZeroY1`]).
-    pub cy_error: Real,
-    /// `|c_y| < cy_warn * l` is a warning (Y1 is small, the gains are large).
-    pub cy_warn: Real,
-}
-
-impl Default for Tolerances {
-    fn default() -> Self {
-        Tolerances { gv_error: 1e-9, gv_warn: 1e-2, cy_error: 1e-9, cy_warn: 1e-2 }
     }
 }
 
@@ -181,257 +171,383 @@ impl PlantGains {
     }
 }
 
-impl BalanceSystem {
-    /// Evaluates the plant model at the user state `(q, qd)` (support joint first). Errors on
-    /// bad input and when D is near zero ([`Error::NoVelocityGain`]); then the fields that do not
-    /// depend on D are still filled, and Y1, Y2, Y3, dY1/dt are left at zero.
-    pub fn update(&mut self, q: &[Real], qd: &[Real]) -> Result<&PlantGains> {
-        let n = self.user.nv();
-        check_vec("q", q, n)?;
-        check_vec("qd", qd, n)?;
-        self.evaluated = false;
-        if self.loops.is_some() {
-            self.project_loops(q, qd)?;
-        }
-        self.q_aug[0] = 0.0;
-        self.qd_aug[0] = 0.0;
-        self.q_aug[1..].copy_from_slice(q);
-        self.qd_aug[1..].copy_from_slice(qd);
-        self.q_aug[1] *= self.support_sign;
-        self.qd_aug[1] *= self.support_sign;
-        let aug = &self.aug;
-        // the poses of forward_kinematics_vel serve the rows and both RNEAs of the controller
-        let poses = forward_kinematics_vel(aug, &mut self.data, &self.q_aug, &self.qd_aug)?;
-        self.poses = Some(poses);
-        let composites = crba_rows_at_poses(aug, &mut self.data, poses, &[0, 1], &mut self.rows)?;
-        let data = composites.data();
-        let gk = &mut self.gains;
-        let g = self.g;
-        let na = self.mapping.n();
-        let n1 = n - 1;
+/// The buffers of the plant model's evaluation at a state for one [`BalanceSystem`], and its
+/// last result: [`Workspace::new`] once, then [`plant_gains`] at every state.
+#[derive(Clone, Debug)]
+pub struct Workspace {
+    /// The augmented model's buffers.
+    pub(crate) data: Data,
+    /// The token of the poses of the last evaluation, which the controller's RNEAs reuse.
+    pub(crate) poses: Option<Poses>,
+    pub(crate) q_aug: Vec<Real>,
+    pub(crate) qd_aug: Vec<Real>,
+    /// The controller's augmented accelerations.
+    pub(crate) qdd_aug: Vec<Real>,
+    /// Rows 0 and 1 of the augmented H.
+    rows: DMatrix<Real>,
+    /// Time derivatives of the rows 0 and 1 (by augmented q index).
+    hdot0: Vec<Real>,
+    hdot1: Vec<Real>,
+    /// Subtree sums of the time derivative of the world-frame inertia (first moment, i_o).
+    dh: Vec<[Real; 2]>,
+    di: Vec<Real>,
+    pub(crate) gains: PlantGains,
+    /// Scratch: the independent actuated coordinates `z_a`, and generalized forces on them.
+    za: Vec<Real>,
+    pub(crate) uz: Vec<Real>,
+    /// The loop projection at the state of a looped mechanism.
+    pub(crate) loops: Option<Box<LoopWork>>,
+}
 
-        // 2. mass, centre of mass, momenta
-        let whole = composites.composite_world(2);
-        let m = whole.m;
-        let support = data.x_world()[2].r;
-        gk.mass = m;
-        gk.support = support;
-        gk.com = [whole.h[0] / m - support[0], whole.h[1] / m - support[1]];
-        let (mut l, mut p0, mut py) = (0.0, 0.0, 0.0);
-        for j in 0..=n {
-            l += self.rows[(1, j)] * self.qd_aug[j];
-            p0 += self.rows[(0, j)] * self.qd_aug[j];
-            // the vertical momentum: s = [0, 0, 1] against I^c_j s_j
-            if j >= 1 {
-                py += composites.force_world(j + 1).fy * self.qd_aug[j];
-            }
-        }
-        gk.com_vel = [p0 / m, py / m];
-        gk.l = l;
-        gk.p0 = p0;
-        gk.l_dot = -m * g * gk.com[0];
-        gk.l_ddot = -g * p0;
+/// The loop projection at one state (section 4).
+#[derive(Clone, Debug)]
+pub(crate) struct LoopWork {
+    ld: LoopData,
+    /// `P` ((n - 1) x n_a): `qd[1..] = P zd_a`, `G_loop` without its support row and column.
+    pub(crate) p_mat: DMatrix<Real>,
+    /// `M = P G`: `qd[1..] = M yd`, `qdd[1..] = M ydd + g_loop[1..]`.
+    m_mat: DMatrix<Real>,
+    /// `g_loop` (length n).
+    g_loop: Vec<Real>,
+    /// `(dP/dt) G e_1` (length n - 1).
+    dm0: Vec<Real>,
+    q_fd: Vec<Real>,
+}
 
-        // 1. rows in y coordinates: [H02 H03] = [H0a] M with M = P G (P = I for a tree)
-        let mm = &self.m_mat;
-        gk.h01 = self.rows[(0, 1)];
-        gk.h11 = self.rows[(1, 1)];
-        // a tree with G = I: M = I, the products are the rows themselves (O(n) in all)
-        let fast = self.loops.is_none() && self.mapping.is_identity();
-        let col = |r: usize, k: usize| -> Real {
-            if fast {
-                self.rows[(r, k + 2)]
-            } else {
-                (0..n1).map(|i| self.rows[(r, i + 2)] * mm[(i, k)]).sum()
+impl Workspace {
+    /// The buffers for evaluations of `system`.
+    pub fn new(system: &BalanceSystem) -> Self {
+        let aug = system.augmented_model();
+        let (n, na, nb) = (system.nv(), system.n_actuated(), aug.nb());
+        let loops = system.loop_part().map(|lp| {
+            Box::new(LoopWork {
+                ld: lp.ld.clone(),
+                p_mat: DMatrix::zeros(n - 1, na),
+                m_mat: DMatrix::zeros(n - 1, na),
+                g_loop: vec![0.0; n],
+                dm0: vec![0.0; n - 1],
+                q_fd: vec![0.0; n],
+            })
+        });
+        Workspace {
+            data: Data::new(aug),
+            poses: None,
+            q_aug: vec![0.0; n + 1],
+            qd_aug: vec![0.0; n + 1],
+            qdd_aug: vec![0.0; n + 1],
+            rows: DMatrix::zeros(2, n + 1),
+            hdot0: vec![0.0; n + 1],
+            hdot1: vec![0.0; n + 1],
+            dh: vec![[0.0; 2]; nb],
+            di: vec![0.0; nb],
+            gains: PlantGains::zeros(na),
+            za: vec![0.0; na],
+            uz: vec![0.0; na],
+            loops,
+        }
+    }
+
+    /// The plant gains of the last [`plant_gains`] (zero before the first).
+    pub fn gains(&self) -> &PlantGains {
+        &self.gains
+    }
+
+    /// The augmented model's buffers (after an evaluation: poses, velocities, composites; after
+    /// a controller step: its inverse dynamics).
+    pub fn augmented_data(&self) -> &Data {
+        &self.data
+    }
+
+    /// `qdd_aug[2..] = M ydd + g_loop[1..]`: the accelerations of the non-support joints from
+    /// `ydd` (`M = G` for a tree).
+    pub(crate) fn rest_acc_from_y(&mut self, system: &BalanceSystem, ydd: &[Real]) {
+        let out = &mut self.qdd_aug[2..];
+        let (m, g_loop) = match &self.loops {
+            None if system.mapping().is_identity() => {
+                out.copy_from_slice(ydd);
+                return;
             }
+            None => (system.mapping().g(), None),
+            Some(lw) => (&lw.m_mat, Some(&lw.g_loop)),
         };
-        gk.h02 = col(0, 0);
-        gk.h12 = col(1, 0);
-        for k in 1..na {
-            gk.h03[k - 1] = col(0, k);
-            gk.h13[k - 1] = col(1, k);
+        for i in 0..m.nrows() {
+            let mut s = g_loop.map_or(0.0, |g| g[i + 1]);
+            for k in 0..m.ncols() {
+                s += m[(i, k)] * ydd[k];
+            }
+            out[i] = s;
         }
-        match &self.loops {
+    }
+}
+
+/// Evaluates the plant model of `system` at the user state `(q, qd)` (support joint first) in
+/// `ws` and returns the gains. Errors on bad input, on a workspace made for another system, and
+/// when D is near zero ([`Error::NoVelocityGain`]); then the fields that do not depend on D are
+/// still filled, and Y1, Y2, Y3, dY1/dt are left at zero.
+pub fn plant_gains<'w>(
+    system: &BalanceSystem,
+    ws: &'w mut Workspace,
+    q: &[Real],
+    qd: &[Real],
+) -> Result<&'w PlantGains> {
+    let n = system.nv();
+    let na = system.n_actuated();
+    if ws.q_aug.len() != n + 1 || ws.gains.y.len() != na || ws.loops.is_some() != system.has_loops() {
+        return Err(planar_multibody::Error::SizeMismatch {
+            what: "balance workspace (made for another system)",
+            expected: n + 1,
+            got: ws.q_aug.len(),
+        }
+        .into());
+    }
+    check_vec("q", q, n)?;
+    check_vec("qd", qd, n)?;
+    ws.poses = None;
+    if let Some(lw) = &mut ws.loops {
+        project_loops(system, lw, q, qd)?;
+    }
+    let sign = system.support_sign();
+    ws.q_aug[0] = 0.0;
+    ws.qd_aug[0] = 0.0;
+    ws.q_aug[1..].copy_from_slice(q);
+    ws.qd_aug[1..].copy_from_slice(qd);
+    ws.q_aug[1] *= sign;
+    ws.qd_aug[1] *= sign;
+    let aug = system.augmented_model();
+    // the poses of forward_kinematics_vel serve the rows and both RNEAs of the controller
+    let poses = forward_kinematics_vel(aug, &mut ws.data, &ws.q_aug, &ws.qd_aug)?;
+    ws.poses = Some(poses);
+    let Workspace { data, rows, qd_aug, hdot0, hdot1, dh, di, gains: gk, za, uz, loops, .. } = ws;
+    let composites = crba_rows_at_poses(aug, data, poses, &[0, 1], rows)?;
+    let data = composites.data();
+    let rows = &*rows;
+    let loops = loops.as_deref();
+    let g = system.gravity();
+    let tol = system.tolerances();
+    let mapping = system.mapping();
+    let n1 = n - 1;
+
+    // 2. mass, centre of mass, momenta
+    let whole = composites.composite_world(2);
+    let m = whole.m;
+    let support = data.x_world()[2].r;
+    gk.mass = m;
+    gk.support = support;
+    gk.com = [whole.h[0] / m - support[0], whole.h[1] / m - support[1]];
+    let (mut l, mut p0, mut py) = (0.0, 0.0, 0.0);
+    for j in 0..=n {
+        l += rows[(1, j)] * qd_aug[j];
+        p0 += rows[(0, j)] * qd_aug[j];
+        // the vertical momentum: s = [0, 0, 1] against I^c_j s_j
+        if j >= 1 {
+            py += composites.force_world(j + 1).fy * qd_aug[j];
+        }
+    }
+    gk.com_vel = [p0 / m, py / m];
+    gk.l = l;
+    gk.p0 = p0;
+    gk.l_dot = -m * g * gk.com[0];
+    gk.l_ddot = -g * p0;
+
+    // 1. rows in y coordinates: [H02 H03] = [H0a] M with M = P G (M = G for a tree)
+    let mm = match loops {
+        None => mapping.g(),
+        Some(lw) => &lw.m_mat,
+    };
+    gk.h01 = rows[(0, 1)];
+    gk.h11 = rows[(1, 1)];
+    // a tree with G = I: M = I, the products are the rows themselves (O(n) in all)
+    let fast = loops.is_none() && mapping.is_identity();
+    let col = |r: usize, k: usize| -> Real {
+        if fast { rows[(r, k + 2)] } else { (0..n1).map(|i| rows[(r, i + 2)] * mm[(i, k)]).sum() }
+    };
+    gk.h02 = col(0, 0);
+    gk.h12 = col(1, 0);
+    for k in 1..na {
+        gk.h03[k - 1] = col(0, k);
+        gk.h13[k - 1] = col(1, k);
+    }
+    match system.loop_part() {
+        None => {
+            mapping.y_from_qa(&q[1..], &mut gk.y);
+            mapping.y_from_qa(&qd[1..], &mut gk.yd);
+        }
+        Some(lp) => {
+            for (k, &i) in lp.za_idx.iter().enumerate() {
+                za[k] = q[i];
+                uz[k] = qd[i];
+            }
+            mapping.y_from_qa(za, &mut gk.y);
+            mapping.y_from_qa(uz, &mut gk.yd);
+        }
+    }
+
+    // 3-4. D, E, velocity gains, Tc
+    let (h01, h11) = (gk.h01, gk.h11);
+    gk.d = gk.h12 * h01 - h11 * gk.h02;
+    for k in 0..na.saturating_sub(1) {
+        gk.e[k] = gk.h13[k] * h01 - h11 * gk.h03[k];
+    }
+    for a in 0..na {
+        let (mut h0a, mut h1a) = (0.0, 0.0);
+        match loops {
             None => {
-                self.mapping.y_from_qa(&q[1..], &mut gk.y);
-                self.mapping.y_from_qa(&qd[1..], &mut gk.yd);
-            }
-            Some(lp) => {
-                for (k, &i) in lp.za_idx.iter().enumerate() {
-                    self.za[k] = q[i];
-                    self.uz[k] = qd[i];
-                }
-                self.mapping.y_from_qa(&self.za, &mut gk.y);
-                self.mapping.y_from_qa(&self.uz, &mut gk.yd);
-            }
-        }
-
-        // 3-4. D, E, velocity gains, Tc
-        let (h01, h11) = (gk.h01, gk.h11);
-        gk.d = gk.h12 * h01 - h11 * gk.h02;
-        for k in 0..na.saturating_sub(1) {
-            gk.e[k] = gk.h13[k] * h01 - h11 * gk.h03[k];
-        }
-        let pm = &self.p_mat;
-        let tree = self.loops.is_none();
-        for a in 0..na {
-            let (mut h0a, mut h1a) = (0.0, 0.0);
-            if tree {
                 // P = I
-                h0a = self.rows[(0, a + 2)];
-                h1a = self.rows[(1, a + 2)];
-            } else {
+                h0a = rows[(0, a + 2)];
+                h1a = rows[(1, a + 2)];
+            }
+            Some(lw) => {
                 for i in 0..n1 {
-                    h0a += self.rows[(0, i + 2)] * pm[(i, a)];
-                    h1a += self.rows[(1, i + 2)] * pm[(i, a)];
+                    h0a += rows[(0, i + 2)] * lw.p_mat[(i, a)];
+                    h1a += rows[(1, i + 2)] * lw.p_mat[(i, a)];
                 }
             }
-            let da = h1a * h01 - h11 * h0a;
-            gk.gv_joints[a] = -da / (m * h11);
         }
-        gk.gv = -gk.d / (m * h11);
-        let ell = (h11 / m).sqrt();
-        let cy = gk.com[1];
-        gk.tc = if cy.abs() <= self.tol.cy_error * ell {
-            TimeConstant::Unbounded
-        } else if cy > 0.0 {
-            TimeConstant::Real((-h11 / (g * h01)).sqrt())
-        } else {
-            TimeConstant::Imaginary((h11 / (g * h01)).sqrt())
-        };
-        gk.low_y1 = cy.abs() < self.tol.cy_warn * ell;
-        gk.low_velocity_gain = gk.gv.abs() < self.tol.gv_warn * ell;
-        if gk.gv.abs() <= self.tol.gv_error * ell || !gk.gv.is_finite() {
-            gk.y1 = 0.0;
-            gk.y2 = 0.0;
-            gk.y3.fill(0.0);
-            gk.y3_y3dot = 0.0;
-            gk.y1_dot = 0.0;
-            return Err(Error::NoVelocityGain { d: gk.d, gv: gk.gv });
-        }
-        let d = gk.d;
-        gk.y1 = h01 / d;
-        gk.y2 = h11 / (g * d);
-        let mut s = 0.0;
-        for k in 0..na - 1 {
-            gk.y3[k] = gk.e[k] / d;
-            s += gk.y3[k] * gk.yd[k + 1];
-        }
-        gk.y3_y3dot = s;
-
-        // 5. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
-        let nb = aug.nb();
-        for k in 1..nb {
-            let inertia = &aug.inertias()[k];
-            if inertia.m > 0.0 {
-                let c_local = inertia.com();
-                let c_w = data.x_world()[k].inv_apply_point(c_local);
-                let (cd_w, _) = body_point_velocity(data, k, c_local);
-                self.dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
-                self.di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
-            } else {
-                self.dh[k] = [0.0; 2];
-                self.di[k] = 0.0;
-            }
-        }
-        for k in (2..nb).rev() {
-            let p = aug.parents()[k];
-            let (dh, di) = (self.dh[k], self.di[k]);
-            self.dh[p][0] += dh[0];
-            self.dh[p][1] += dh[1];
-            self.di[p] += di;
-        }
-        let s0 = composites.axis_world(1);
-        let s1 = composites.axis_world(2);
-        for b in 2..nb {
-            let s = composites.axis_world(b);
-            let v_w = data.x_world()[b].inv_apply_motion(&data.v()[b]);
-            let s_dot = v_w.cross_motion(&s);
-            let ic_w = composites.composite_world(b);
-            let ic_dot = Inertia { m: 0.0, h: self.dh[b], i_o: self.di[b] };
-            let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
-            self.hdot0[b - 1] = s0.dot(&f_dot);
-            self.hdot1[b - 1] = s1.dot(&f_dot);
-        }
-        let h01_dot = self.hdot0[1];
-        let h11_dot = self.hdot1[1];
-        let mut h02_dot = 0.0;
-        let mut h12_dot = 0.0;
-        if fast {
-            h02_dot = self.hdot0[2];
-            h12_dot = self.hdot1[2];
-        } else {
-            for i in 0..n1 {
-                h02_dot += self.hdot0[i + 2] * mm[(i, 0)];
-                h12_dot += self.hdot1[i + 2] * mm[(i, 0)];
-            }
-        }
-        if let Some(lp) = &self.loops {
-            // the loop projection changes along the motion too: H0 (dP/dt) G e_1
-            for i in 0..n1 {
-                h02_dot += self.rows[(0, i + 2)] * lp.dm0[i];
-                h12_dot += self.rows[(1, i + 2)] * lp.dm0[i];
-            }
-        }
-        let d_dot = h12_dot * h01 + gk.h12 * h01_dot - h11_dot * gk.h02 - h11 * h02_dot;
-        gk.y1_dot = (h01_dot * d - h01 * d_dot) / (d * d);
-        self.evaluated = true;
-        Ok(&self.gains)
+        let da = h1a * h01 - h11 * h0a;
+        gk.gv_joints[a] = -da / (m * h11);
     }
+    gk.gv = -gk.d / (m * h11);
+    let ell = (h11 / m).sqrt();
+    let cy = gk.com[1];
+    gk.tc = if cy.abs() <= tol.cy_error * ell {
+        TimeConstant::Unbounded
+    } else if cy > 0.0 {
+        TimeConstant::Real((-h11 / (g * h01)).sqrt())
+    } else {
+        TimeConstant::Imaginary((h11 / (g * h01)).sqrt())
+    };
+    gk.low_y1 = cy.abs() < tol.cy_warn * ell;
+    gk.low_velocity_gain = gk.gv.abs() < tol.gv_warn * ell;
+    if gk.gv.abs() <= tol.gv_error * ell || !gk.gv.is_finite() {
+        gk.y1 = 0.0;
+        gk.y2 = 0.0;
+        gk.y3.fill(0.0);
+        gk.y3_y3dot = 0.0;
+        gk.y1_dot = 0.0;
+        return Err(Error::NoVelocityGain { d: gk.d, gv: gk.gv });
+    }
+    let d = gk.d;
+    gk.y1 = h01 / d;
+    gk.y2 = h11 / (g * d);
+    let mut s = 0.0;
+    for k in 0..na - 1 {
+        gk.y3[k] = gk.e[k] / d;
+        s += gk.y3[k] * gk.yd[k + 1];
+    }
+    gk.y3_y3dot = s;
 
-    /// The loop projection at `(q, qd)`: `P` (G_loop without the support's row and column),
-    /// `M = P G`, `g_loop`, and `(dP/dt) G e_1` by a central difference of `G_loop` along `qd`.
-    fn project_loops(&mut self, q: &[Real], qd: &[Real]) -> Result<()> {
-        let n = self.user.nv();
-        let na = self.mapping.n();
-        let lp = self.loops.as_mut().expect("loops");
-        let gm = self.mapping.g();
-        let speed = qd.iter().fold(0.0 as Real, |a, x| a.max(x.abs()));
-        let h = 1e-6 / (1.0 + speed);
-        lp.dm0.fill(0.0);
-        for sgn in [1.0, -1.0] {
-            for i in 0..n {
-                lp.q_fd[i] = q[i] + sgn * h * qd[i];
-            }
-            let (gl, _) = projection(&self.user, &mut lp.ld, &lp.q_fd, qd)?;
-            for i in 0..n - 1 {
-                let mut s = 0.0;
-                for k in 0..na {
-                    s += gl[(i + 1, k + 1)] * gm[(k, 0)];
-                }
-                lp.dm0[i] += sgn * s / (2.0 * h);
-            }
+    // 5. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
+    let nb = aug.nb();
+    for k in 1..nb {
+        let inertia = &aug.inertias()[k];
+        if inertia.m > 0.0 {
+            let c_local = inertia.com();
+            let c_w = data.x_world()[k].inv_apply_point(c_local);
+            let (cd_w, _) = body_point_velocity(data, k, c_local);
+            dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
+            di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
+        } else {
+            dh[k] = [0.0; 2];
+            di[k] = 0.0;
         }
-        projection(&self.user, &mut lp.ld, q, qd)?;
-        let (gl, gv) = (&lp.ld.g_mat, &lp.ld.g_vec);
-        // the support must be the first independent coordinate and move nothing else (exactly on
-        // the constraint manifold; off it, e.g. at an integrator's intermediate stage, the
-        // support's column of G_loop is of the size of the loop residual)
-        let dof = gl.ncols();
-        let support_free = lp.ld.y_idx.first() == Some(&0) && (1..n).all(|i| gl[(i, 0)].abs() < 1e-4);
-        if dof != na + 1 {
-            return Err(Error::BadIndependent {
-                names: lp.za_idx.iter().map(|&i| self.user.joint_names()[i + 1].clone()).collect(),
-                reason: format!(
-                    "the mechanism has {dof} degrees of freedom at this state: {} independent actuated \
-                     joints besides the support are needed, {na} are named",
-                    dof.saturating_sub(1)
-                ),
-            });
+    }
+    for k in (2..nb).rev() {
+        let p = aug.parents()[k];
+        let (dhk, dik) = (dh[k], di[k]);
+        dh[p][0] += dhk[0];
+        dh[p][1] += dhk[1];
+        di[p] += dik;
+    }
+    let s0 = composites.axis_world(1);
+    let s1 = composites.axis_world(2);
+    for b in 2..nb {
+        let s = composites.axis_world(b);
+        let v_w = data.x_world()[b].inv_apply_motion(&data.v()[b]);
+        let s_dot = v_w.cross_motion(&s);
+        let ic_w = composites.composite_world(b);
+        let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
+        let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
+        hdot0[b - 1] = s0.dot(&f_dot);
+        hdot1[b - 1] = s1.dot(&f_dot);
+    }
+    let h01_dot = hdot0[1];
+    let h11_dot = hdot1[1];
+    let mut h02_dot = 0.0;
+    let mut h12_dot = 0.0;
+    if fast {
+        h02_dot = hdot0[2];
+        h12_dot = hdot1[2];
+    } else {
+        for i in 0..n1 {
+            h02_dot += hdot0[i + 2] * mm[(i, 0)];
+            h12_dot += hdot1[i + 2] * mm[(i, 0)];
         }
-        if !support_free {
-            return Err(Error::SupportInLoop {
-                joint: self.support.clone(),
-                constraint: "the loop projection: the support's rate moves other joints".to_string(),
-            });
+    }
+    if let Some(lw) = loops {
+        // the loop projection changes along the motion too: H0 (dP/dt) G e_1
+        for i in 0..n1 {
+            h02_dot += rows[(0, i + 2)] * lw.dm0[i];
+            h12_dot += rows[(1, i + 2)] * lw.dm0[i];
         }
+    }
+    let d_dot = h12_dot * h01 + gk.h12 * h01_dot - h11_dot * gk.h02 - h11 * h02_dot;
+    gk.y1_dot = (h01_dot * d - h01 * d_dot) / (d * d);
+    Ok(gk)
+}
+
+/// The loop projection at `(q, qd)`: `P` (G_loop without the support's row and column),
+/// `M = P G`, `g_loop`, and `(dP/dt) G e_1` by a central difference of `G_loop` along `qd`.
+fn project_loops(system: &BalanceSystem, lw: &mut LoopWork, q: &[Real], qd: &[Real]) -> Result<()> {
+    let user = system.model();
+    let n = user.nv();
+    let na = system.n_actuated();
+    let gm = system.mapping().g();
+    let speed = qd.iter().fold(0.0 as Real, |a, x| a.max(x.abs()));
+    let h = 1e-6 / (1.0 + speed);
+    lw.dm0.fill(0.0);
+    for sgn in [1.0, -1.0] {
+        for i in 0..n {
+            lw.q_fd[i] = q[i] + sgn * h * qd[i];
+        }
+        let (gl, _) = projection(user, &mut lw.ld, &lw.q_fd, qd)?;
         for i in 0..n - 1 {
+            let mut s = 0.0;
             for k in 0..na {
-                self.p_mat[(i, k)] = gl[(i + 1, k + 1)];
+                s += gl[(i + 1, k + 1)] * gm[(k, 0)];
             }
+            lw.dm0[i] += sgn * s / (2.0 * h);
         }
-        self.g_loop.copy_from_slice(gv.as_slice());
-        self.m_mat.gemm(1.0, &self.p_mat, gm, 0.0);
-        Ok(())
     }
+    projection(user, &mut lw.ld, q, qd)?;
+    let (gl, gv) = (&lw.ld.g_mat, &lw.ld.g_vec);
+    // the support must be the first independent coordinate and move nothing else (exactly on
+    // the constraint manifold; off it, e.g. at an integrator's intermediate stage, the
+    // support's column of G_loop is of the size of the loop residual)
+    let dof = gl.ncols();
+    let support_free = lw.ld.y_idx.first() == Some(&0) && (1..n).all(|i| gl[(i, 0)].abs() < 1e-4);
+    if dof != na + 1 {
+        let za_idx = system.loop_part().map_or(&[][..], |lp| &lp.za_idx);
+        return Err(Error::BadIndependent {
+            names: za_idx.iter().map(|&i| user.joint_names()[i + 1].clone()).collect(),
+            reason: format!(
+                "the mechanism has {dof} degrees of freedom at this state: {} independent actuated \
+                 joints besides the support are needed, {na} are named",
+                dof.saturating_sub(1)
+            ),
+        });
+    }
+    if !support_free {
+        return Err(Error::SupportInLoop {
+            joint: system.support_joint().to_string(),
+            constraint: "the loop projection: the support's rate moves other joints".to_string(),
+        });
+    }
+    for i in 0..n - 1 {
+        for k in 0..na {
+            lw.p_mat[(i, k)] = gl[(i + 1, k + 1)];
+        }
+    }
+    lw.g_loop.copy_from_slice(gv.as_slice());
+    lw.m_mat.gemm(1.0, &lw.p_mat, gm, 0.0);
+    Ok(())
 }

@@ -6,7 +6,8 @@
 //!
 //! - [`BalanceSystem`] wraps a [`planar_multibody::Model`], the support joint and G, and adds
 //!   the fictitious prismatic joint 0 of eq. 7 internally;
-//! - [`BalanceSystem::update`] gives the [`PlantGains`] (eqs. 5, 8-12, 16-25, 35-40) in O(n);
+//! - [`gains::plant_gains`] gives the [`PlantGains`] (eqs. 5, 8-12, 16-25, 35-40) in O(n), from
+//!   the system, a [`Workspace`] of buffers and the state;
 //! - [`Controller`] is eq. 26 with pole placement (eqs. 28-30), the feed-forward of eqs. 31, 32,
 //!   41, a PD law for the other motions y3, and the torques of eqs. 42-43;
 //! - [`BalanceSystem::with_loops`] composes the loop projection of a mechanism with kinematic
@@ -30,6 +31,6 @@ pub use controller::{
     Y1Dot, closed_loop_matrix,
 };
 pub use error::{Error, Result};
-pub use gains::{PlantGains, TimeConstant, Tolerances};
+pub use gains::{PlantGains, TimeConstant, Tolerances, Workspace, plant_gains};
 pub use mapping::Mapping;
 pub use system::BalanceSystem;

@@ -16,71 +16,69 @@
 //!    the support being an independent coordinate in no loop), and G maps `[yd2; yd3]` to
 //!    `zd_a`, so `qd[1..] = M yd` with `M = P G` (`M = G` for a tree).
 //!
+//! A `BalanceSystem` is the immutable description of the robot (`Send + Sync`, shareable between
+//! threads like a [`Model`]); the buffers of an evaluation at a state live beside it in a
+//! [`crate::gains::Workspace`], and the plant gains are a function of both and the state,
+//! [`crate::gains::plant_gains`], as the multibody algorithms take `(&Model, &mut Data)`.
+//!
 //! Cost: O(n) to build; the per-state work is in [`crate::gains`] and [`crate::controller`].
 
 use crate::error::{Error, Result};
-use crate::gains::{PlantGains, Tolerances};
 use crate::mapping::Mapping;
 use nalgebra::DMatrix;
 use planar_multibody::loops::{Independent, LoopData};
-use planar_multibody::{Data, JointSpec, JointType, Model, ModelBuilder, Poses, Real};
+use planar_multibody::{JointSpec, JointType, Model, ModelBuilder, Real};
 
 /// Name of the fictitious prismatic joint 0 (and its massless body) in the augmented model.
 pub const JOINT0: &str = "balance_x0";
 
-/// A robot balancing on one point: the user's model, its support joint, the mapping G and
-/// every buffer the plant model needs.
+/// Thresholds of the diagnostics, relative to the radius of gyration about the support,
+/// `l = sqrt(I / m)`; [`Tolerances::default`] gives the value named in each field.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// `|Gv| < gv_error * l` is an error ([`Error::NoVelocityGain`]; default `1e-9`).
+    pub gv_error: Real,
+    /// `|Gv| < gv_warn * l` is a warning (the robot can hardly balance with this y2; default
+    /// `1e-2`).
+    pub gv_warn: Real,
+    /// `|c_y| < cy_error * l` makes Y1 zero: `Tc` is unbounded and the gains fail
+    /// ([`Error::ZeroY1`]; default `1e-9`).
+    pub cy_error: Real,
+    /// `|c_y| < cy_warn * l` is a warning (Y1 is small, the gains are large; default `1e-2`).
+    pub cy_warn: Real,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances { gv_error: 1e-9, gv_warn: 1e-2, cy_error: 1e-9, cy_warn: 1e-2 }
+    }
+}
+
+/// A robot balancing on one point: the user's model, its support joint, the augmented model of
+/// eq. 7 and the mapping G. Evaluations at a state write into a [`crate::gains::Workspace`].
 #[derive(Clone, Debug)]
 pub struct BalanceSystem {
-    pub(crate) user: Model,
-    pub(crate) aug: Model,
-    pub(crate) data: Data,
-    /// The token of the poses of the last update, which the controller's RNEAs reuse.
-    pub(crate) poses: Option<Poses>,
-    pub(crate) support: String,
+    user: Model,
+    aug: Model,
+    support: String,
     /// +1 for a counter-clockwise support joint, -1 for a clockwise one (`q_aug[1] = sign q[0]`).
-    pub(crate) support_sign: Real,
-    pub(crate) mapping: Mapping,
+    support_sign: Real,
+    mapping: Mapping,
     /// `|g|`.
-    pub(crate) g: Real,
-    pub(crate) q_aug: Vec<Real>,
-    pub(crate) qd_aug: Vec<Real>,
-    pub(crate) qdd_aug: Vec<Real>,
-    /// Rows 0 and 1 of the augmented H.
-    pub(crate) rows: DMatrix<Real>,
-    /// Time derivatives of the rows 0 and 1 (by augmented q index).
-    pub(crate) hdot0: Vec<Real>,
-    pub(crate) hdot1: Vec<Real>,
-    /// Subtree sums of the time derivative of the world-frame inertia (first moment, i_o).
-    pub(crate) dh: Vec<[Real; 2]>,
-    pub(crate) di: Vec<Real>,
-    pub(crate) tol: Tolerances,
-    pub(crate) gains: PlantGains,
-    pub(crate) evaluated: bool,
-    /// `P` ((n - 1) x n_a): the non-support joint rates from the independent actuated rates,
-    /// `qd[1..] = P z_a dot` (the identity for a tree; `G_loop` without its support row and
-    /// column for a looped mechanism).
-    pub(crate) p_mat: DMatrix<Real>,
-    /// `M = P G`: `qd[1..] = M yd`, `qdd[1..] = M ydd + g_loop[1..]`.
-    pub(crate) m_mat: DMatrix<Real>,
-    /// `g_loop` (length n; zero for a tree).
-    pub(crate) g_loop: Vec<Real>,
-    /// Scratch: the independent actuated coordinates `z_a`, and generalized forces on them.
-    pub(crate) za: Vec<Real>,
-    pub(crate) uz: Vec<Real>,
-    /// The loop projection of a looped mechanism.
-    pub(crate) loops: Option<Box<LoopPart>>,
+    g: Real,
+    tol: Tolerances,
+    /// The loop projection's structure of a looped mechanism.
+    loops: Option<Box<LoopPart>>,
 }
 
 /// The kinematic-loop part of a balance system (section 4: "it may contain kinematic loops").
 #[derive(Clone, Debug)]
 pub(crate) struct LoopPart {
+    /// The loop buffers with the independent coordinates (the support, then `z_a`), which each
+    /// workspace copies.
     pub(crate) ld: LoopData,
     /// q indices of the independent actuated coordinates (model order).
     pub(crate) za_idx: Vec<usize>,
-    /// `dM/dt` times G's first column's direction: `(dP/dt) G e_1` (length n - 1).
-    pub(crate) dm0: Vec<Real>,
-    pub(crate) q_fd: Vec<Real>,
 }
 
 impl BalanceSystem {
@@ -126,39 +124,17 @@ impl BalanceSystem {
         if mapping.n() != na {
             return Err(Error::MappingSize { expected: na, rows: mapping.n(), cols: mapping.n() });
         }
+        debug_assert!(n >= 2);
         let support_sign = model.joint_types()[1].s().w;
         let aug = augment(model, support)?;
-        let nb = aug.nb();
-        let mut p_mat = DMatrix::zeros(n - 1, na);
-        if n - 1 == na {
-            p_mat.fill_with_identity();
-        }
-        let m_mat = &p_mat * mapping.g();
         Ok(BalanceSystem {
-            data: Data::new(&aug),
-            poses: None,
             user: model.clone(),
             aug,
             support: support.to_string(),
             support_sign,
             mapping,
             g: -gy,
-            q_aug: vec![0.0; n + 1],
-            qd_aug: vec![0.0; n + 1],
-            qdd_aug: vec![0.0; n + 1],
-            rows: DMatrix::zeros(2, n + 1),
-            hdot0: vec![0.0; n + 1],
-            hdot1: vec![0.0; n + 1],
-            dh: vec![[0.0; 2]; nb],
-            di: vec![0.0; nb],
             tol: Tolerances::default(),
-            gains: PlantGains::zeros(na),
-            evaluated: false,
-            p_mat,
-            m_mat,
-            g_loop: vec![0.0; n],
-            za: vec![0.0; na],
-            uz: vec![0.0; na],
             loops: None,
         })
     }
@@ -223,8 +199,7 @@ impl BalanceSystem {
         }
         let ld = LoopData::with_independent(model, Independent::named(model, &names)?)?;
         let mut sys = Self::build(model, support, mapping, na)?;
-        let n = model.nv();
-        sys.loops = Some(Box::new(LoopPart { ld, za_idx, dm0: vec![0.0; n - 1], q_fd: vec![0.0; n] }));
+        sys.loops = Some(Box::new(LoopPart { ld, za_idx }));
         Ok(sys)
     }
 
@@ -239,22 +214,6 @@ impl BalanceSystem {
         match &self.loops {
             None => (1..self.user.nv()).collect(),
             Some(lp) => lp.za_idx.clone(),
-        }
-    }
-
-    /// `out = M y + g_loop[1..]` (accelerations of the non-support joints from `ydd`).
-    pub(crate) fn rest_acc_from_y(&self, ydd: &[Real], out: &mut [Real]) {
-        if self.loops.is_none() && self.mapping.is_identity() {
-            out.copy_from_slice(ydd);
-            return;
-        }
-        let m = &self.m_mat;
-        for i in 0..m.nrows() {
-            let mut s = self.g_loop[i + 1];
-            for k in 0..m.ncols() {
-                s += m[(i, k)] * ydd[k];
-            }
-            out[i] = s;
         }
     }
 
@@ -302,11 +261,9 @@ impl BalanceSystem {
     }
 
     /// Replaces G (same size), e.g. to redefine y2 while running (the paper does it at 13.5 s).
-    /// The plant gains must be re-evaluated afterwards; on error the previous G is kept.
+    /// The plant gains must be evaluated again afterwards; on error the previous G is kept.
     pub fn set_mapping(&mut self, g: &DMatrix<Real>) -> Result<()> {
         self.mapping.set(g)?;
-        self.m_mat.gemm(1.0, &self.p_mat, self.mapping.g(), 0.0);
-        self.evaluated = false;
         Ok(())
     }
 
@@ -320,9 +277,15 @@ impl BalanceSystem {
         self.tol = tol;
     }
 
-    /// The plant gains of the last [`BalanceSystem::update`].
-    pub fn gains(&self) -> &PlantGains {
-        &self.gains
+    /// `+1` for a counter-clockwise support joint, `-1` for a clockwise one: the augmented
+    /// model's support variable is `sign q[0]`.
+    pub fn support_sign(&self) -> Real {
+        self.support_sign
+    }
+
+    /// The loop projection's structure (None for a tree).
+    pub(crate) fn loop_part(&self) -> Option<&LoopPart> {
+        self.loops.as_deref()
     }
 
     /// `y = G^-1 q_a` for a full user state vector `q` (writes n_a values into `y`); for a
@@ -340,11 +303,6 @@ impl BalanceSystem {
         let qa: Vec<Real> = self.actuated_indices().iter().map(|&i| q[i]).collect();
         self.mapping.y_from_qa(&qa, y);
         Ok(())
-    }
-
-    /// Buffers of the augmented model (after an update: poses, velocities, composites).
-    pub fn augmented_data(&self) -> &Data {
-        &self.data
     }
 }
 

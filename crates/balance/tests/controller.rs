@@ -6,8 +6,8 @@ mod common;
 use common::{Rng, close, random_g, random_robot, random_state};
 use nalgebra::{Complex, DMatrix, DVector};
 use planar_balance::{
-    BalanceSystem, Controller, FeedForward, Gains, LowPass, Mapping, Poles, Reference, Settings, Y1Dot,
-    closed_loop_matrix,
+    BalanceSystem, Controller, FeedForward, Gains, LowPass, Mapping, Poles, Reference, Settings, Workspace,
+    Y1Dot, closed_loop_matrix, plant_gains,
 };
 use planar_multibody::{
     Data, ExternalForces, Model, Real, SimOptions, Simulation, aba, bias_forces, center_of_mass, crba,
@@ -92,7 +92,7 @@ fn torques_reproduce_the_commanded_motion() {
         // ydd = G^-1 qdd_a: ydd3 is the PD command, ydd2 what eq. 42 chose
         let ginv = g.clone().try_inverse().unwrap();
         let ydd = &ginv * DVector::from_column_slice(&qdd.as_slice()[1..]);
-        let pg = ctrl.system().gains().clone();
+        let pg = ctrl.plant_gains().clone();
         for j in 1..n - 1 {
             let want =
                 r.y3[j - 1][2] + 28.0 * (r.y3[j - 1][1] - pg.yd[j]) + 196.0 * (r.y3[j - 1][0] - pg.y[j]);
@@ -263,7 +263,7 @@ fn filter_holds_within_a_sample_and_advances_exactly() {
     // same sample: held, whatever the state of an intermediate integrator stage
     let s_mid = ctrl.step(0.005, &q, &qd1, &r).unwrap().y3_signal;
     assert_eq!(s_mid, s0);
-    let raw = ctrl.system().gains().y3_y3dot;
+    let raw = ctrl.plant_gains().y3_y3dot;
     assert!(raw.abs() > 1e-3);
     let s1 = ctrl.step(0.01, &q, &qd1, &r).unwrap().y3_signal;
     let want = (1.0 - (-0.01f64 / 0.05).exp()) * raw;
@@ -333,10 +333,10 @@ fn closed_loop_polynomial_is_the_placed_one() {
     for case in 0..40 {
         let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, case % 2 == 0);
-        let mut sys =
-            BalanceSystem::new(&model, "s", Mapping::new(random_g(&mut rng, n - 1)).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(random_g(&mut rng, n - 1)).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let p = rng.uniform(2.0, 12.0);
         let k = Gains::repeated_pole(p, pg.y1, pg.y2).unwrap();
         let a = closed_loop_matrix(&k, pg.y1, pg.y2);
@@ -398,7 +398,7 @@ fn feedforward_options_and_y3_poles() {
             let settings = Settings { feedforward: ff, y1_dot, y3_poles, ..Default::default() };
             let mut ctrl = Controller::new(sys, settings).unwrap();
             let out = ctrl.step(0.0, &q, &qd, &r).unwrap().clone();
-            let pg = ctrl.system().gains().clone();
+            let pg = ctrl.plant_gains().clone();
             let y1 = pg.y1;
             let y1d = if y1_dot == Y1Dot::Exact { pg.y1_dot } else { 0.0 };
             let [_, v, a, j] = r.y2;
@@ -587,7 +587,7 @@ fn switching_g_keeps_commands_and_state_consistent() {
         assert!(after.qdd[i].abs() < 1e-9 && (after.tau[i] - before.tau[i]).abs() < 1e-9);
     }
     // the plant gains are those of the new y2 (Y1 jumps from about 30 to about 280)
-    let pg = ctrl.system().gains();
+    let pg = ctrl.plant_gains();
     assert!(pg.y1 > 200.0 && (pg.gv - (pg.gv_joints[0] - pg.gv_joints[1])).abs() < 1e-12);
     // the Y3 filter restarts from the first value in the new coordinates
     let lp = LowPass { time_constant: 0.05, sample_period: 0.01 };
@@ -597,6 +597,6 @@ fn switching_g_keeps_commands_and_state_consistent() {
     ctrl.step(0.0, &q, &qd, &Reference::hold(&y)).unwrap();
     ctrl.set_mapping(&g_new).unwrap();
     let s = ctrl.step(0.005, &q, &qd, &r_new).unwrap().y3_signal;
-    let raw = ctrl.system().gains().y3_y3dot;
+    let raw = ctrl.plant_gains().y3_y3dot;
     assert!(raw.abs() > 1e-3 && s == raw);
 }

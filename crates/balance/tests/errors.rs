@@ -4,7 +4,8 @@ mod common;
 
 use nalgebra::DMatrix;
 use planar_balance::{
-    BalanceSystem, Controller, Error, LowPass, Mapping, Poles, Reference, Settings, TimeConstant,
+    BalanceSystem, Controller, Error, LowPass, Mapping, Poles, Reference, Settings, TimeConstant, Workspace,
+    plant_gains,
 };
 use planar_multibody::{Inertia, JointSpec, ModelBuilder, Real, models};
 
@@ -83,9 +84,10 @@ fn mapping_errors() {
 #[test]
 fn state_errors() {
     let model = models::triple_pendulum();
-    let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
-    assert!(matches!(sys.update(&[0.0; 2], &[0.0; 3]), Err(Error::Model(_))));
-    assert!(matches!(sys.update(&[0.0, Real::NAN, 0.0], &[0.0; 3]), Err(Error::Model(_))));
+    let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+    let mut ws = Workspace::new(&sys);
+    assert!(matches!(plant_gains(&sys, &mut ws, &[0.0; 2], &[0.0; 3]), Err(Error::Model(_))));
+    assert!(matches!(plant_gains(&sys, &mut ws, &[0.0, Real::NAN, 0.0], &[0.0; 3]), Err(Error::Model(_))));
     let mut ctrl = Controller::new(sys, Settings::default()).unwrap();
     assert!(matches!(
         ctrl.step(0.0, &[0.0; 3], &[0.0; 3], &Reference::zero(3)),
@@ -109,9 +111,9 @@ fn d_near_zero_is_no_velocity_gain() {
     // the triple pendulum balancing with y2 along (1, -1), the paper's bad choice: scan q3 for a
     // sign change of D, then bisect to its root
     let model = models::triple_pendulum();
-    let mut sys =
-        BalanceSystem::new(&model, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap();
-    let mut d = |q3: Real| match sys.update(&[0.0, 0.0, q3], &[0.0; 3]) {
+    let sys = BalanceSystem::new(&model, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap();
+    let mut ws = Workspace::new(&sys);
+    let mut d = |q3: Real| match plant_gains(&sys, &mut ws, &[0.0, 0.0, q3], &[0.0; 3]) {
         Ok(g) => g.d,
         Err(Error::NoVelocityGain { d, .. }) => d,
         Err(e) => panic!("{e}"),
@@ -119,9 +121,9 @@ fn d_near_zero_is_no_velocity_gain() {
     let grid: Vec<Real> = (0..=300).map(|k| k as Real * 0.01).collect();
     let k = (0..300).find(|&k| d(grid[k]).signum() != d(grid[k + 1]).signum()).expect("D changes sign");
     let a = common::bisect(&mut d, (grid[k], grid[k + 1]), 200);
-    let err = sys.update(&[0.0, 0.0, a], &[0.0; 3]).unwrap_err();
+    let err = plant_gains(&sys, &mut ws, &[0.0, 0.0, a], &[0.0; 3]).unwrap_err();
     assert!(matches!(err, Error::NoVelocityGain { gv, .. } if gv.abs() < 1e-9));
-    let g = sys.gains();
+    let g = ws.gains();
     assert!(g.y1 == 0.0 && g.y2 == 0.0 && g.mass > 0.0 && g.h11.is_finite());
     let mut ctrl = Controller::new(sys, Settings::default()).unwrap();
     let r = Reference::zero(2);
@@ -135,8 +137,9 @@ fn d_near_zero_is_no_velocity_gain() {
 fn level_centre_of_mass_is_zero_y1() {
     // bent over until the centre of mass is level with the support: c_y = 0, Tc unbounded
     let model = models::double_pendulum();
-    let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
-    let mut cy = |q2: Real| sys.update(&[-1.2, q2], &[0.0; 2]).unwrap().com[1];
+    let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+    let mut ws = Workspace::new(&sys);
+    let mut cy = |q2: Real| plant_gains(&sys, &mut ws, &[-1.2, q2], &[0.0; 2]).unwrap().com[1];
     let (mut a, mut b) = (-2.5, 0.0);
     assert!(cy(a) < 0.0 && cy(b) > 0.0);
     for _ in 0..200 {
@@ -148,7 +151,7 @@ fn level_centre_of_mass_is_zero_y1() {
         }
     }
     let q = [-1.2, b];
-    let g = sys.update(&q, &[0.0; 2]).unwrap();
+    let g = plant_gains(&sys, &mut ws, &q, &[0.0; 2]).unwrap();
     assert_eq!(g.tc, TimeConstant::Unbounded);
     assert!(g.low_y1 && g.y1.abs() < 1e-12);
     let mut ctrl = Controller::new(sys, Settings::default()).unwrap();

@@ -4,7 +4,7 @@
 mod common;
 use common::{Rng, close, random_g, random_robot, random_state};
 use nalgebra::DMatrix;
-use planar_balance::{BalanceSystem, Mapping, TimeConstant};
+use planar_balance::{BalanceSystem, Mapping, TimeConstant, Workspace, plant_gains};
 use planar_multibody::{
     Data, Real, center_of_mass, center_of_mass_velocity, crba, models, momentum, system_inertia_world,
 };
@@ -31,9 +31,10 @@ fn time_constant_and_plant_gains_identities() {
         let n = 3 + rng.below(5);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
-        let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let grav = 9.81;
         let (i_p, c, m) = inertia_about_support(&model, &q);
         // eq. 17: H01 = -m c_y, H11 = I
@@ -90,9 +91,10 @@ fn momenta_and_their_derivatives() {
     for _ in 0..CASES {
         let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, true);
-        let mut sys = BalanceSystem::with_identity(&model, "s").unwrap();
+        let sys = BalanceSystem::with_identity(&model, "s").unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let mut data = Data::new(&model);
         let h = momentum(&model, &mut data, &q, &qd).unwrap();
         let p = model.x_tree()[1].r;
@@ -130,10 +132,11 @@ fn velocity_gain_is_the_impulse_response_of_the_com() {
         let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, false);
         let g = random_g(&mut rng, n - 1);
-        let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g.clone()).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(g.clone()).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, _) = random_state(&mut rng, n);
         let zero = vec![0.0; n];
-        let gv = sys.update(&q, &zero).unwrap().gv;
+        let gv = plant_gains(&sys, &mut ws, &q, &zero).unwrap().gv;
         let mut data = Data::new(&model);
         let p = model.x_tree()[1].r;
         let velocity = |qd1: Real| {
@@ -160,9 +163,10 @@ fn velocity_gain_of_a_combination_is_the_difference() {
         let mut dir = vec![0.0; n - 1];
         dir[0] = 1.0;
         dir[1] = -1.0;
-        let mut sys = BalanceSystem::new(&model, "s", Mapping::balance_direction(&dir).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::balance_direction(&dir).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap();
         assert!(close(pg.gv, pg.gv_joints[0] - pg.gv_joints[1], 1e-12));
     }
 }
@@ -174,15 +178,16 @@ fn y1_dot_is_the_derivative_along_the_motion() {
         let n = 2 + rng.below(6);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
-        let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let h = 1e-5;
-        let y1_at = |s: Real, sys: &mut BalanceSystem| {
+        let y1_at = |s: Real, ws: &mut Workspace| {
             let qs: Vec<Real> = (0..n).map(|i| q[i] + s * qd[i]).collect();
-            sys.update(&qs, &qd).unwrap().y1
+            plant_gains(&sys, ws, &qs, &qd).unwrap().y1
         };
-        let fd = (y1_at(h, &mut sys) - y1_at(-h, &mut sys)) / (2.0 * h);
+        let fd = (y1_at(h, &mut ws) - y1_at(-h, &mut ws)) / (2.0 * h);
         assert!((fd - pg.y1_dot).abs() <= 1e-5 * (1.0 + fd.abs()), "dY1/dt {} vs {fd}", pg.y1_dot);
     }
 }
@@ -190,8 +195,9 @@ fn y1_dot_is_the_derivative_along_the_motion() {
 #[test]
 fn upright_triple_pendulum_time_constant() {
     let model = models::triple_pendulum();
-    let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
-    let pg = sys.update(&[0.0; 3], &[0.0; 3]).unwrap();
+    let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+    let mut ws = Workspace::new(&sys);
+    let pg = plant_gains(&sys, &mut ws, &[0.0; 3], &[0.0; 3]).unwrap();
     // closed form: I = sum m_i h_i^2, m c_y = sum m_i h_i with heights 0.2, 0.45, 0.8 m
     let i = 0.7 * 0.2f64.powi(2) + 0.5 * 0.45f64.powi(2) + 0.3 * 0.8f64.powi(2);
     let mcy = 0.7 * 0.2 + 0.5 * 0.45 + 0.3 * 0.8;
@@ -215,10 +221,10 @@ fn triple_pendulum_after_the_redefinition_of_y2() {
     // section 5: at 13.5 s, y2 is redefined with G = [[1, 0], [-1, 1]] while y2 = 0, y3 = 1.5,
     // i.e. q2 = 0, q3 = 1.5, balanced (c_x = 0); Y1 jumps to about 282.
     let model = models::triple_pendulum();
-    let mut sys =
-        BalanceSystem::new(&model, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap();
+    let sys = BalanceSystem::new(&model, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap();
+    let mut ws = Workspace::new(&sys);
     let a = common::balanced_q1(&model, 0.0, 1.5);
-    let pg = sys.update(&[a, 0.0, 1.5], &[0.0; 3]).unwrap();
+    let pg = plant_gains(&sys, &mut ws, &[a, 0.0, 1.5], &[0.0; 3]).unwrap();
     assert!((pg.y[0] - 0.0).abs() < 1e-12 && (pg.y[1] - 1.5).abs() < 1e-12);
     assert!((pg.y1 - 282.0).abs() < 10.0, "Y1 = {}", pg.y1);
     eprintln!(
@@ -231,8 +237,9 @@ fn triple_pendulum_after_the_redefinition_of_y2() {
 #[test]
 fn hanging_robot_has_an_imaginary_time_constant() {
     let model = models::double_pendulum();
-    let mut sys = BalanceSystem::with_identity(&model, "q1").unwrap();
-    let pg = sys.update(&[std::f64::consts::PI, 0.0], &[0.0; 2]).unwrap();
+    let sys = BalanceSystem::with_identity(&model, "q1").unwrap();
+    let mut ws = Workspace::new(&sys);
+    let pg = plant_gains(&sys, &mut ws, &[std::f64::consts::PI, 0.0], &[0.0; 2]).unwrap();
     match pg.tc {
         TimeConstant::Imaginary(t) => {
             // a compound pendulum: T^2 = I / (m g |c_y|)
@@ -259,9 +266,10 @@ fn worst_identity_errors() {
         let n = 2 + rng.below(7);
         let model = random_robot(&mut rng, n, true);
         let g = random_g(&mut rng, n - 1);
-        let mut sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let (i_p, c, m) = inertia_about_support(&model, &q);
         if let TimeConstant::Real(tc) = pg.tc {
             let tc2 = tc * tc;
@@ -275,9 +283,9 @@ fn worst_identity_errors() {
         let l = momentum(&model, &mut Data::new(&model), &q, &qd).unwrap().moment_about(model.x_tree()[1].r);
         worst[6] = worst[6].max(rel(pg.l, l));
         for a in 0..n - 1 {
-            let mut single =
-                BalanceSystem::new(&model, "s", Mapping::single_joint(n - 1, a).unwrap()).unwrap();
-            let gv = single.update(&q, &qd).unwrap().gv;
+            let single = BalanceSystem::new(&model, "s", Mapping::single_joint(n - 1, a).unwrap()).unwrap();
+            let mut ws_single = Workspace::new(&single);
+            let gv = plant_gains(&single, &mut ws_single, &q, &qd).unwrap().gv;
             worst[7] = worst[7].max(rel(pg.gv_joints[a], gv));
         }
     }

@@ -5,7 +5,9 @@
 mod common;
 use common::{Rng, close};
 use planar_balance::robots::four_bar_knee;
-use planar_balance::{BalanceSystem, Controller, Error, Mapping, Reference, Settings};
+use planar_balance::{
+    BalanceSystem, Controller, Error, Mapping, Reference, Settings, Workspace, plant_gains,
+};
 use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, assemble, assemble_velocities, forward_dynamics, projection,
 };
@@ -32,10 +34,11 @@ fn plant_identities_with_a_four_bar_knee() {
         let g = if case % 2 == 0 { Mapping::identity(2) } else { Mapping::balance_direction(&[1.0, 0.5]) }
             .unwrap();
         let gm = g.g().clone();
-        let mut sys = BalanceSystem::with_loops(&model, "ankle", g, &["knee", "hip"]).unwrap();
+        let sys = BalanceSystem::with_loops(&model, "ankle", g, &["knee", "hip"]).unwrap();
+        let mut ws = Workspace::new(&sys);
         assert_eq!(sys.actuated_indices(), vec![1, 4]);
         let (q, qd) = state(&model, &mut rng);
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         let mut data = Data::new(&model);
         // eq. 5 / appendix: the support is in no loop, so p_1 = L still holds
         let h = momentum(&model, &mut data, &q, &qd).unwrap();
@@ -69,11 +72,11 @@ fn plant_identities_with_a_four_bar_knee() {
         assert!(close(cd[0], pg.gv, 1e-9), "Gv {} vs {}", pg.gv, cd[0]);
         // dY1/dt along the motion
         let hs = 1e-5;
-        let y1_at = |s: Real, sys: &mut BalanceSystem| {
+        let y1_at = |s: Real, ws: &mut Workspace| {
             let qs: Vec<Real> = (0..5).map(|i| q[i] + s * qd[i]).collect();
-            sys.update(&qs, &qd).unwrap().y1
+            plant_gains(&sys, ws, &qs, &qd).unwrap().y1
         };
-        let fd = (y1_at(hs, &mut sys) - y1_at(-hs, &mut sys)) / (2.0 * hs);
+        let fd = (y1_at(hs, &mut ws) - y1_at(-hs, &mut ws)) / (2.0 * hs);
         assert!((fd - pg.y1_dot).abs() < 1e-4 * (1.0 + fd.abs()), "dY1/dt {} vs {fd}", pg.y1_dot);
     }
 }
@@ -98,7 +101,7 @@ fn looped_torques_reproduce_the_commanded_motion() {
         for i in 0..5 {
             assert!(close(qdd[i], out.qdd[i], 1e-8), "qdd[{i}] {} vs {}", qdd[i], out.qdd[i]);
         }
-        let pg = ctrl.system().gains();
+        let pg = ctrl.plant_gains();
         let want = r.y3[0][2] + 28.0 * (r.y3[0][1] - pg.yd[1]) + 196.0 * (r.y3[0][0] - pg.y[1]);
         assert!(close(qdd[4], want, 1e-8));
         // L ddd = -g tau_0 and the ground's horizontal force m c_x ddot
@@ -235,18 +238,20 @@ fn independent_joints_must_be_coordinates() {
     );
     assert!(matches!(build(&["knee", "nope"]), Err(Error::Model(_))));
     // the dependent knee joints can be the independent ones instead (the thigh's joint and the hip)
-    let mut sys =
+    let sys =
         BalanceSystem::with_loops(&model, "ankle", Mapping::identity(2).unwrap(), &["knee_follow", "hip"])
             .unwrap();
-    assert!(sys.update(&[0.0; 5], &[0.0; 5]).unwrap().gv.abs() > 0.01);
+    let mut ws = Workspace::new(&sys);
+    assert!(plant_gains(&sys, &mut ws, &[0.0; 5], &[0.0; 5]).unwrap().gv.abs() > 0.01);
     // one too many: the projection finds 3 degrees of freedom at the state
-    let mut sys = BalanceSystem::with_loops(
+    let sys = BalanceSystem::with_loops(
         &model,
         "ankle",
         Mapping::identity(3).unwrap(),
         &["knee", "hip", "knee_rear"],
     )
     .unwrap();
-    let e = sys.update(&[0.0; 5], &[0.0; 5]).unwrap_err();
+    let mut ws = Workspace::new(&sys);
+    let e = plant_gains(&sys, &mut ws, &[0.0; 5], &[0.0; 5]).unwrap_err();
     assert!(matches!(e, Error::Model(_) | Error::BadIndependent { .. }), "{e}");
 }

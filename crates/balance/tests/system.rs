@@ -5,7 +5,7 @@
 
 mod common;
 use common::{Rng, close, random_g, random_robot, random_state};
-use planar_balance::{BalanceSystem, Mapping, TimeConstant};
+use planar_balance::{BalanceSystem, Mapping, TimeConstant, Workspace, plant_gains};
 use planar_multibody::reroot::{JointOrigin, RerootOptions, reroot};
 use planar_multibody::{
     Data, Inertia, JointSpec, JointType, Model, ModelBuilder, Real, body_point_velocity, body_point_world,
@@ -32,10 +32,10 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
             1.0
         };
         let before = format!("{model:?}");
-        let mut sys =
-            BalanceSystem::new(&model, "s", Mapping::new(random_g(&mut rng, n - 1)).unwrap()).unwrap();
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(random_g(&mut rng, n - 1)).unwrap()).unwrap();
+        let mut ws = Workspace::new(&sys);
         let (q, qd) = random_state(&mut rng, n);
-        sys.update(&q, &qd).unwrap();
+        plant_gains(&sys, &mut ws, &q, &qd).unwrap();
         // the user's model is unchanged, and it is what `model()` returns
         assert_eq!(format!("{model:?}"), before);
         assert_eq!(format!("{:?}", sys.model()), before);
@@ -69,7 +69,7 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
         }
         // row 0: the horizontal momentum of a unit rate of joint j (joint 0 itself: the mass)
         let mut data = Data::new(&model);
-        assert!(close(h_aug[(0, 0)], sys.gains().mass, 1e-14));
+        assert!(close(h_aug[(0, 0)], ws.gains().mass, 1e-14));
         for j in 0..n {
             let mut unit = vec![0.0; n];
             unit[j] = 1.0;
@@ -78,7 +78,7 @@ fn joint_zero_is_added_and_the_users_model_is_untouched() {
         }
         // the plant quantities do not depend on the support's sense: L, c and Tc are physical
         let l = momentum(&model, &mut data, &q, &qd).unwrap().moment_about(model.x_tree()[1].r);
-        assert!(close(sys.gains().l, l, 1e-12), "L {} vs {l}", sys.gains().l);
+        assert!(close(ws.gains().l, l, 1e-12), "L {} vs {l}", ws.gains().l);
     }
 }
 
@@ -125,10 +125,11 @@ fn rerooted_robot_has_the_physical_plant_quantities() {
         let rr = reroot(&old, "foot", contact, &opts).unwrap();
         let new = &rr.model;
         let n = new.nv();
-        let mut sys = BalanceSystem::with_identity(new, "pin").unwrap();
+        let sys = BalanceSystem::with_identity(new, "pin").unwrap();
+        let mut ws = Workspace::new(&sys);
         let q: Vec<Real> = (0..n).map(|_| rng.uniform(-0.6, 0.6)).collect();
         let qd: Vec<Real> = (0..n).map(|_| rng.uniform(-1.0, 1.0)).collect();
-        let pg = sys.update(&q, &qd).unwrap().clone();
+        let pg = plant_gains(&sys, &mut ws, &q, &qd).unwrap().clone();
         // the old state: the torso's pose and motion from the new model, the joints by sign
         let mut dn = Data::new(new);
         forward_kinematics_vel(new, &mut dn, &q, &qd).unwrap();
