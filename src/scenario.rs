@@ -676,8 +676,7 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     let mut q0 = state("robot.q0", &r.q0)?;
     let qd0 = state("robot.qd0", &r.qd0)?;
     if r.balanced_start {
-        let k = model.joint_index(&support).expect("checked above");
-        crate::balance::experiment::balance_support_angle(&model, k, &mut q0)
+        crate::balance::experiment::balance_support_angle(&model, &support, &mut q0)
             .map_err(|e| cx.invalid("robot.balanced_start", e.to_string()))?;
     }
     if let Some(l) = &r.effort_limits

@@ -94,14 +94,17 @@ fn a_link_below_the_ground_is_a_fall_naming_the_link() {
 fn balanced_start_errors() {
     let mut spec = ExperimentSpec::paper_section5();
     let mut q = vec![0.0, 0.4, -0.2];
-    let delta = balance_support_angle(&spec.model, 0, &mut q).unwrap();
+    let support = spec.support.clone();
+    let delta = balance_support_angle(&spec.model, &support, &mut q).unwrap();
     assert!((q[0] - delta).abs() < 1e-15);
     let c = center_of_mass(&spec.model, &mut Data::new(&spec.model), &q).unwrap();
     assert!(c[0].abs() < 1e-12);
-    // a joint that is not on the base
-    assert!(balance_support_angle(&spec.model, 1, &mut q).is_err());
+    // a joint that is not on the base, and no such joint
+    let second = spec.model.joint_names_in_order()[1].clone();
+    assert!(balance_support_angle(&spec.model, &second, &mut q).is_err());
+    assert!(balance_support_angle(&spec.model, "nope", &mut q).is_err());
     spec.q0 = vec![0.0; 2];
-    assert!(balance_support_angle(&spec.model, 0, &mut spec.q0).is_err(), "wrong length");
+    assert!(balance_support_angle(&spec.model, &support, &mut spec.q0).is_err(), "wrong length");
 }
 
 #[test]

@@ -93,7 +93,9 @@ fn algorithms_do_not_allocate() {
                 let t = k as f64 * 1e-3;
                 sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::World(&fext)).unwrap();
                 sim.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::None).unwrap();
-                sim_euler_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::World(&fext)).unwrap();
+                sim_euler_crba
+                    .step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::World(&fext))
+                    .unwrap();
                 sim_rk4_crba.step(&model, t, &mut qs, &mut qds, &mut ctrl, ExternalForces::None).unwrap();
             }
         });
