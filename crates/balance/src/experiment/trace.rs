@@ -13,7 +13,7 @@
 //!    row too), or none.
 //!
 //! Cost: O(columns) per row, and O(rows kept) when a decimated store halves. After
-//! [`Recorder::new`] nothing is allocated (the stored columns are reserved up front).
+//! the run is set up nothing is allocated (the stored columns are reserved up front).
 
 use crate::error::{Error, Result};
 use crate::experiment::falls::Fall;
