@@ -408,29 +408,69 @@ where
         f_ext.check(n)?;
         LimitStops::check_inside(model, options.limits, q0, qd0)?;
         let mut sim = Simulator::new(model, options);
-        let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
-        let (mut q_before, mut qd_before) = (q0.to_vec(), qd0.to_vec());
-        let every = options.record_every.max(1);
-        let mut trace = Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() };
+        let mut rec = Recording::new(model, q0, qd0, options.record_every);
         for k in 0..steps {
             let t = k as Real * options.dt;
-            q_before.copy_from_slice(&q);
-            qd_before.copy_from_slice(&qd);
-            sim.step(model, t, &mut q, &mut qd, &mut control, f_ext)?;
-            trace.events.extend_from_slice(sim.events());
-            if k % every == 0 {
-                trace.record(t, &q_before, &qd_before, &sim.tau_start);
-            }
+            rec.start_step();
+            sim.step(model, t, &mut rec.q, &mut rec.qd, &mut control, f_ext)?;
+            rec.end_step(k, t, sim.events(), &sim.tau_start);
         }
         // the final state, with the effort the controller asks for there
         let t_end = steps as Real * options.dt;
         let mut tau = vec![0.0; n];
-        control(t_end, &q, &qd, &mut tau);
+        control(t_end, &rec.q, &rec.qd, &mut tau);
         if options.saturate {
             saturate(model, &mut tau);
         }
-        trace.record(t_end, &q, &qd, &tau);
-        Ok(trace)
+        Ok(rec.finish(t_end, &tau))
+    }
+}
+
+/// The recording of a simulation run, shared by [`Simulation::run`] and
+/// [`crate::loops::simulate_looped`]: the state, its value at the start of the step, and the
+/// trace.
+pub(crate) struct Recording {
+    pub(crate) q: Vec<Real>,
+    pub(crate) qd: Vec<Real>,
+    q_before: Vec<Real>,
+    qd_before: Vec<Real>,
+    every: usize,
+    trace: Trace,
+}
+
+impl Recording {
+    /// From `(q0, qd0)` of `model`, recording every `every`-th step.
+    pub(crate) fn new(model: &Model, q0: &[Real], qd0: &[Real], every: usize) -> Self {
+        Recording {
+            q: q0.to_vec(),
+            qd: qd0.to_vec(),
+            q_before: q0.to_vec(),
+            qd_before: qd0.to_vec(),
+            every: every.max(1),
+            trace: Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() },
+        }
+    }
+
+    /// Keeps the state at the start of the step.
+    pub(crate) fn start_step(&mut self) {
+        self.q_before.copy_from_slice(&self.q);
+        self.qd_before.copy_from_slice(&self.qd);
+    }
+
+    /// After step `k` from `t`: its limit contacts, and (every `every`-th step) its start with
+    /// the efforts applied there.
+    pub(crate) fn end_step(&mut self, k: usize, t: Real, events: &[LimitEvent], tau_start: &[Real]) {
+        self.trace.events.extend_from_slice(events);
+        if k.is_multiple_of(self.every) {
+            self.trace.record(t, &self.q_before, &self.qd_before, tau_start);
+        }
+    }
+
+    /// The trace, with the final state at `t_end` and its efforts `tau`.
+    pub(crate) fn finish(mut self, t_end: Real, tau: &[Real]) -> Trace {
+        let (q, qd) = (std::mem::take(&mut self.q), std::mem::take(&mut self.qd));
+        self.trace.record(t_end, &q, &qd, tau);
+        self.trace
     }
 }
 

@@ -182,13 +182,7 @@ fn levenberg_marquardt(
                 }
                 Step::MinimumNorm => {
                     chol_solve(&ld.jtj, size, &mut ld.tmp_m[..m]);
-                    for j in 0..n {
-                        let mut s = 0.0;
-                        for a in 0..m {
-                            s += ld.k_mat[(a, j)] * ld.tmp_m[a];
-                        }
-                        q[j] -= s;
-                    }
+                    sub_kt_tmp_m(ld, q);
                 }
             }
             poses(model, &mut ld.tree, q);
@@ -338,12 +332,17 @@ pub fn project_velocities(model: &Model, ld: &mut LoopData, q: &[Real], qd: &mut
         return Err(Error::SingularConfiguration { joint: ld.row_name(model, index), pivot });
     }
     chol_solve(&ld.jtj, m, &mut ld.tmp_m[..m]);
-    for j in 0..n {
+    sub_kt_tmp_m(ld, qd);
+    Ok(())
+}
+
+/// `v -= K^T x` with `x` the first `m` entries of `ld.tmp_m` (a minimum-norm correction).
+fn sub_kt_tmp_m(ld: &LoopData, v: &mut [Real]) {
+    for j in 0..v.len() {
         let mut s = 0.0;
-        for a in 0..m {
+        for a in 0..ld.rows {
             s += ld.k_mat[(a, j)] * ld.tmp_m[a];
         }
-        qd[j] -= s;
+        v[j] -= s;
     }
-    Ok(())
 }

@@ -40,7 +40,7 @@ use crate::error::{Error, Result};
 use crate::integrate::{Integrator, Stepper};
 use crate::limits::{LimitEvent, LimitMode, LimitStops};
 use crate::model::Model;
-use crate::simulate::Trace;
+use crate::simulate::{Recording, Trace};
 use crate::spatial::Real;
 
 /// Baumgarte gains: `k_stab = k - 2 alpha K qd - beta^2 phi` (both in 1/s).
@@ -307,24 +307,16 @@ where
             });
         }
     }
-    let (mut q, mut qd) = (q0.to_vec(), qd0.to_vec());
-    let (mut q_before, mut qd_before) = (q0.to_vec(), qd0.to_vec());
-    let every = options.record_every.max(1);
-    let mut trace = Trace { joint_names: model.joint_names_in_order().to_vec(), ..Default::default() };
+    let mut rec = Recording::new(model, q0, qd0, options.record_every);
     for k in 0..steps {
         let t = k as Real * options.dt;
-        q_before.copy_from_slice(&q);
-        qd_before.copy_from_slice(&qd);
-        sim.step(model, t, &mut q, &mut qd, &mut control)?;
-        trace.events.extend_from_slice(sim.events());
-        if k % every == 0 {
-            trace.record(t, &q_before, &qd_before, &sim.tau_start);
-        }
+        rec.start_step();
+        sim.step(model, t, &mut rec.q, &mut rec.qd, &mut control)?;
+        rec.end_step(k, t, sim.events(), &sim.tau_start);
     }
     let t_end = steps as Real * options.dt;
     let mut tau = vec![0.0; n];
     let mut tau_loop = vec![0.0; model.loop_joints.len()];
-    control(t_end, &q, &qd, &mut tau, &mut tau_loop);
-    trace.record(t_end, &q, &qd, &tau);
-    Ok(trace)
+    control(t_end, &rec.q, &rec.qd, &mut tau, &mut tau_loop);
+    Ok(rec.finish(t_end, &tau))
 }
