@@ -229,15 +229,8 @@ fn normal_equations(ld: &mut LoopData, step: Step, n: usize) {
         Step::MinimumNorm => {
             for a in 0..m {
                 ld.tmp_m[a] = ld.residual[a];
-                for c in 0..=a {
-                    let mut s = 0.0;
-                    for j in 0..n {
-                        s += ld.k_mat[(a, j)] * ld.k_mat[(c, j)];
-                    }
-                    ld.jtj[(a, c)] = s;
-                    ld.jtj[(c, a)] = s;
-                }
             }
+            k_kt(ld, n);
         }
     }
 }
@@ -315,15 +308,8 @@ pub fn project_velocities(model: &Model, ld: &mut LoopData, q: &[Real], qd: &mut
             v += ld.k_mat[(a, j)] * qd[j];
         }
         ld.tmp_m[a] = v;
-        for c in 0..=a {
-            let mut s = 0.0;
-            for j in 0..n {
-                s += ld.k_mat[(a, j)] * ld.k_mat[(c, j)];
-            }
-            ld.jtj[(a, c)] = s;
-            ld.jtj[(c, a)] = s;
-        }
     }
+    k_kt(ld, n);
     let scale = (0..m).map(|a| ld.jtj[(a, a)]).fold(0.0, Real::max);
     for a in 0..m {
         ld.jtj[(a, a)] += 1e-14 * scale.max(Real::MIN_POSITIVE);
@@ -334,6 +320,20 @@ pub fn project_velocities(model: &Model, ld: &mut LoopData, q: &[Real], qd: &mut
     chol_solve(&ld.jtj, m, &mut ld.tmp_m[..m]);
     sub_kt_tmp_m(ld, qd);
     Ok(())
+}
+
+/// `ld.jtj = K K^T` (its leading `m x m` block; `K` has `n` columns).
+fn k_kt(ld: &mut LoopData, n: usize) {
+    for a in 0..ld.rows {
+        for c in 0..=a {
+            let mut s = 0.0;
+            for j in 0..n {
+                s += ld.k_mat[(a, j)] * ld.k_mat[(c, j)];
+            }
+            ld.jtj[(a, c)] = s;
+            ld.jtj[(c, a)] = s;
+        }
+    }
 }
 
 /// `v -= K^T x` with `x` the first `m` entries of `ld.tmp_m` (a minimum-norm correction).
