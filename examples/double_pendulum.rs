@@ -3,9 +3,9 @@
 //!
 //! Run: `cargo run --release --example double_pendulum`
 
-use planar::multibody::*;
+use planar::prelude::*;
 
-fn main() -> Result<()> {
+fn main() -> Result<(), planar::multibody::Error> {
     // two 1 m links hanging from the origin along -y at q = 0, uniform rods of 1 kg
     let mut b = ModelBuilder::new();
     b.add_body(

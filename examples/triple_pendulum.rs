@@ -4,9 +4,9 @@
 //!
 //! Run: `cargo run --release --example triple_pendulum`
 
-use planar::multibody::*;
+use planar::prelude::*;
 
-fn main() -> Result<()> {
+fn main() -> Result<(), planar::multibody::Error> {
     let model = models::triple_pendulum();
     let mut data = Data::new(&model);
     let q0 = [0.0; 3];

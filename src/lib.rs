@@ -10,6 +10,13 @@ extern crate self as planar;
 pub use planar_balance as balance;
 pub use planar_multibody as multibody;
 
+/// Everything most programs use from both crates, for one glob import:
+/// `use planar::prelude::*;` (without `Error` and `Result`).
+pub mod prelude {
+    pub use planar_balance::prelude::*;
+    pub use planar_multibody::prelude::*;
+}
+
 pub mod cli;
 pub mod output;
 pub mod report;

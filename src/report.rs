@@ -1,6 +1,21 @@
-//! Outputs of a balance experiment: `trace.csv`, `summary.json`, the PNG plots of the paper's
-//! figure 5 (a)-(e), an animated GIF of the robot, and the table of our numbers beside the
-//! paper's section 5.
+//! Outputs of a balance experiment, for any robot (built in code, loaded from URDF, or built in):
+//! the trace as CSV ([`write_csv`], [`save_csv`]), the summary as JSON ([`summary_json`]), the
+//! PNG plots of the paper's figure 5 ([`save_plots`], [`PLOT_NAMES`]), an animated GIF of the
+//! robot ([`save_gif`]), and the table of our numbers beside the paper's section 5
+//! ([`paper_table`]). `examples/plots_for_a_robot.rs` draws them for a robot built in code.
+//!
+//! ```no_run
+//! use planar::balance::experiment::{ExperimentSpec, run};
+//! use planar::multibody::models;
+//! let spec = ExperimentSpec::paper_section5();
+//! let record = run(spec.clone())?;
+//! let dir = std::path::Path::new("results/my_run");
+//! std::fs::create_dir_all(dir)?;
+//! planar::report::save_plots(&record.trace, &spec.model, dir)?;
+//! planar::report::save_gif(&record.trace, &spec.model, &dir.join("robot.gif"), 20.0)?;
+//! # let _ = models::triple_pendulum();
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
 //!
 //! The plots use plotters' bitmap backend with a font embedded in the binary
 //! (`assets/fonts/DejaVuSansMono.ttf`, Bitstream Vera licence beside it), so they need no
@@ -342,23 +357,30 @@ fn panels<'a>(trace: &'a Trace, model: &'a Model) -> Vec<(&'static str, Panel<'a
     let _ = col;
     vec![
         (
-            "fig5a",
+            "commands",
             Panel {
                 title: "(a) commands and response (generalized coordinates)",
                 y_label: "rad",
                 series: pick(&a),
             },
         ),
-        ("fig5b", Panel { title: "(b) joint angles", y_label: "rad", series: pick(&joints) }),
-        ("fig5c", Panel { title: "(c) Tc", y_label: "s", series: pick(&["Tc"]) }),
-        ("fig5d", Panel { title: "(d) Y1", y_label: "1/(kg m^2)", series: pick(&["Y1"]) }),
-        ("fig5e", Panel { title: "(e) velocity gains", y_label: "m/rad", series: pick(&gv_refs) }),
+        ("joint_angles", Panel { title: "(b) joint angles", y_label: "rad", series: pick(&joints) }),
+        ("time_constant", Panel { title: "(c) Tc", y_label: "s", series: pick(&["Tc"]) }),
+        ("y1", Panel { title: "(d) Y1", y_label: "1/(kg m^2)", series: pick(&["Y1"]) }),
+        ("velocity_gains", Panel { title: "(e) velocity gains", y_label: "m/rad", series: pick(&gv_refs) }),
     ]
 }
 
-/// The plot files, in the order of the paper's figure 5: (a)-(e) one panel each (800 x 320),
-/// then `figure5.png` with all five stacked (800 x 1400).
+/// The plot files, the panels of the paper's figure 5 in its order, one each (800 x 320):
+/// (a) `commands.png` (the commands and the responses in y coordinates), (b)
+/// `joint_angles.png`, (c) `time_constant.png` (Tc), (d) `y1.png`, (e) `velocity_gains.png`;
+/// then `panels.png` with all five stacked (800 x 1400).
 pub const PLOT_NAMES: [&str; 6] =
+    ["commands.png", "joint_angles.png", "time_constant.png", "y1.png", "velocity_gains.png", "panels.png"];
+
+/// The plot files of earlier versions (the figure's letters), which a run removes from its
+/// output directory as stale.
+pub const FORMER_PLOT_NAMES: [&str; 6] =
     ["fig5a.png", "fig5b.png", "fig5c.png", "fig5d.png", "fig5e.png", "figure5.png"];
 
 /// Writes the plot `name` (one of [`PLOT_NAMES`]) of `trace` at `path`.
@@ -367,7 +389,7 @@ pub fn save_plot(trace: &Trace, model: &Model, name: &str, path: &Path) -> Resul
     let t = trace.column("t").unwrap_or(&[]);
     let ps = panels(trace, model);
     let perr = |e: String| ReportError::Plot { path: path.display().to_string(), message: e };
-    if name == "figure5.png" {
+    if name == "panels.png" {
         let root = BitMapBackend::new(path, (800, 1400)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| perr(e.to_string()))?;
         for (area, (_, p)) in root.split_evenly((5, 1)).iter().zip(&ps) {

@@ -136,7 +136,9 @@ fn old_outputs_do_not_linger_and_other_files_stay() {
     let out = d.join("out");
     let (code, _, err) = simulate(&scenario(&d, 0.5, ""), &out);
     assert_eq!(code, 0, "{err}");
-    assert!(out.join("fig5a.png").exists() && out.join("robot.gif").exists());
+    assert!(out.join("commands.png").exists() && out.join("robot.gif").exists());
+    // a figure of an earlier version of planar, under its former name: stale too
+    std::fs::write(out.join("fig5a.png"), "old").unwrap();
     std::fs::write(out.join("notes.txt"), "mine").unwrap();
     // a run without plots: the earlier figures and GIF go, the user's file stays
     let (code, _, err) = simulate(&scenario(&d, 0.5, "[output]\nplots = false\ngif = false\n"), &out);
@@ -261,7 +263,7 @@ fn a_huge_command_renders_in_bounded_time() {
         frames += 1;
     }
     assert!(frames >= 1);
-    for f in ["fig5a.png", "figure5.png"] {
+    for f in ["commands.png", "panels.png"] {
         assert!(std::fs::metadata(out.join(f)).unwrap().len() > 1000, "{f}");
     }
     check_csv(&std::fs::read_to_string(out.join("trace.csv")).unwrap());

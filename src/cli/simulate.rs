@@ -26,9 +26,12 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-/// Every file a run writes into its output directory: these, and only these, are removed from
-/// it before a new run writes.
-pub const OUTPUT_NAMES: [&str; 9] = [
+/// The files of earlier versions' runs that a run removes as stale (it never writes them).
+const FORMER_NAMES: [&str; 6] = report::FORMER_PLOT_NAMES;
+
+/// Every file a run writes into its output directory, then the former names: these, and only
+/// these, are removed from it before a new run writes.
+pub const OUTPUT_NAMES: [&str; 15] = [
     "trace.csv",
     "summary.json",
     report::PLOT_NAMES[0],
@@ -38,6 +41,12 @@ pub const OUTPUT_NAMES: [&str; 9] = [
     report::PLOT_NAMES[4],
     report::PLOT_NAMES[5],
     "robot.gif",
+    FORMER_NAMES[0],
+    FORMER_NAMES[1],
+    FORMER_NAMES[2],
+    FORMER_NAMES[3],
+    FORMER_NAMES[4],
+    FORMER_NAMES[5],
 ];
 
 /// The most rows the plots and the GIF are drawn from (runs with more are thinned evenly).

@@ -33,3 +33,15 @@ pub use error::{Error, Result};
 pub use gains::{PlantGains, TimeConstant, Tolerances};
 pub use mapping::Mapping;
 pub use system::BalanceSystem;
+
+/// The names most programs use, for one glob import: `use planar_balance::prelude::*;` (the
+/// balance system, the controller and its settings, the commands, the experiment), without
+/// `Error` and `Result`, which would shadow the standard library's.
+pub mod prelude {
+    pub use crate::commands::{Command, Segment, Shape};
+    pub use crate::experiment::{Experiment, ExperimentSpec, Record, Summary, TraceStore};
+    pub use crate::{
+        BalanceSystem, Controller, FeedForward, Mapping, PlantGains, Poles, Reference, Settings,
+        TimeConstant, Y1Dot,
+    };
+}

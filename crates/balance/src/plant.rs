@@ -43,7 +43,7 @@ use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, assemble, assemble_velocities, forward_dynamics,
 };
 use planar_multibody::{
-    Data, Error, ExternalForces, Force, LimitEvent, LimitStops, Model, Real, Result, aba, rnea,
+    Data, Error, ExternalForces, Force, LimitEvent, LimitStops, Model, Real, aba, error::Result, rnea,
 };
 
 /// Newton settings of the per-step projection (tight: the residual stays at round-off).

@@ -1,7 +1,8 @@
 //! Example robots for balancing: a leg with a four-bar knee (a kinematic loop, the paper's section 4).
 
+use planar_multibody::error::Result;
 use planar_multibody::loops::mechanisms::bar;
-use planar_multibody::{Inertia, JointSpec, LoopJointType, Model, ModelBuilder, Real, Result, Transform};
+use planar_multibody::{Inertia, JointSpec, LoopJointType, Model, ModelBuilder, Real, Transform};
 
 /// Half the spacing of the four-bar knee's pivots (m).
 pub const KNEE_HALF_WIDTH: Real = 0.025;

@@ -421,7 +421,4 @@ impl Error {
 /// The crate's result type.
 pub type Result<T, E = Error> = std::result::Result<T, E>;
 
-/// Another name for [`Error`], for the errors of building or loading a model.
-pub type ModelError = Error;
-
 pub(crate) use crate::check::vector as check_vec;

@@ -9,6 +9,8 @@
 //! [`Data::new`] allocates every buffer once; the algorithms take `(&Model, &mut Data, ...)`,
 //! write into `Data` and return borrows of their results, allocating nothing.
 //!
+//! Start with `use planar_multibody::prelude::*;` ([`prelude`]).
+//!
 //! Conventions: x right, y up, z out of the page, angles counter-clockwise positive; motion
 //! vectors `[omega, vx, vy]`, force vectors `[n, fx, fy]`; SI units.
 //!
@@ -50,9 +52,29 @@ pub use algorithms::momentum::{
 pub use algorithms::rnea::{ExternalForces, bias_forces, gravity_torques, rnea, rnea_at_poses};
 pub use builder::{BASE, JointSpec, ModelBuilder};
 pub use data::{Data, Poses};
-pub use error::{Error, IoSource, Location, ModelError, Result};
+pub use error::{Error, IoSource, Location};
 pub use joint::{JointLimits, JointType};
 pub use limits::{LimitEvent, LimitKind, LimitMode, LimitStops};
 pub use model::{Coupling, Frame, LoopJoint, LoopJointType, Model};
 pub use simulate::{Integrator, SimOptions, Simulator, Solver, Trace, simulate};
 pub use spatial::{ArticulatedInertia, Force, Inertia, Motion, Real, Transform};
+
+/// The linear algebra of the public signatures (`DMatrix`, `DVector`), re-exported so that a
+/// user needs no nalgebra dependency of their own (nor its version).
+pub use nalgebra;
+
+/// The names most programs use, for one glob import: `use planar_multibody::prelude::*;`. It
+/// holds the model, its builder and data, the algorithms, the spatial types and the matrices,
+/// and not `Error` nor `Result` (a glob import of the crate root would shadow the standard
+/// library's `Result`; the crate's own is `planar_multibody::error::Result`).
+pub mod prelude {
+    pub use crate::nalgebra::{DMatrix, DVector};
+    pub use crate::{
+        BASE, Data, ExternalForces, Force, Frame, Inertia, JointLimits, JointSpec, JointType, LimitMode,
+        LoopJointType, Model, ModelBuilder, Motion, Poses, Real, SimOptions, Simulator, Transform, aba,
+        bias_forces, body_point_world, center_of_mass, center_of_mass_velocity, crba, crba_rows,
+        forward_dynamics_crba, forward_kinematics, forward_kinematics_vel, frame_jacobian, frame_pose,
+        frame_velocity, gravity_torques, kinetic_energy, models, momentum, potential_energy, rnea, simulate,
+        total_energy,
+    };
+}

@@ -175,7 +175,7 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
 /// With AVX a vector is one register; without, two 2-lane halves.
 #[inline(always)]
 fn padded_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
-    let v = f64x4::new(*x);
+    let v = f64x4::from(*x);
     let (sin, cos) = kernel(v);
     (sin.to_array(), cos.to_array(), v.abs().simd_lt(f64x4::splat(LIMIT)).all())
 }
