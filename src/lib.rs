@@ -21,3 +21,8 @@ pub mod cli;
 pub mod output;
 pub mod report;
 pub mod scenario;
+
+/// The README's code runs as a doctest.
+#[cfg(doctest)]
+#[doc = include_str!("../README.md")]
+pub struct ReadmeDoctests;
