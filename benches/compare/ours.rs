@@ -315,7 +315,9 @@ fn phases(mechs: &[(String, Model)]) {
 
 /// `calls` calls of one algorithm on one mechanism (for instruction counts under callgrind).
 fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
-    let Some((_, model)) = mechs.iter().find(|(n, _)| n == mech) else {
+    // the mechanisms of the comparison, or `chainN`: a revolute chain of any N (for cutoffs)
+    let extra = mech.strip_prefix("chain").and_then(|n| n.parse().ok()).map(models::revolute_chain);
+    let Some(model) = mechs.iter().find(|(n, _)| n == mech).map(|(_, m)| m).or(extra.as_ref()) else {
         eprintln!("unknown mechanism `{mech}`");
         std::process::exit(2);
     };

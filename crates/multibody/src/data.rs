@@ -31,9 +31,6 @@ pub struct Data {
     pub(crate) a: Vec<Motion>,
     /// Body forces (RNEA) in body coordinates.
     pub(crate) f: Vec<Force>,
-    /// Composite rigid-body inertias in body coordinates (row extraction, `crba_rows`; `crba`
-    /// leaves them in world coordinates in `i_c_world`).
-    pub(crate) i_c: Vec<Inertia>,
     /// Articulated-body inertias (ABA).
     pub(crate) i_a: Vec<ArticulatedInertia>,
     /// Articulated bias forces (ABA).
@@ -46,10 +43,6 @@ pub struct Data {
     pub(crate) u: Vec<Real>,
     /// Velocity-product accelerations `c_i = v_i x S_i qd_i` (ABA).
     pub(crate) c_acc: Vec<Motion>,
-    /// Joint axes in world coordinates (row extraction, Jacobians).
-    pub(crate) s_world: Vec<Motion>,
-    /// `I^c_i S_i` in world coordinates (row extraction).
-    pub(crate) f_world: Vec<Force>,
     /// Subtree-membership flags (row extraction).
     pub(crate) in_subtree: Vec<bool>,
     /// Workspace of the poses: `sin q_j` of every joint variable (index `j = i - 1`). Not a
@@ -59,10 +52,9 @@ pub struct Data {
     pub(crate) cos_q: Vec<Real>,
     /// Composite rigid-body inertias in world coordinates (CRBA).
     pub(crate) i_c_world: Vec<Inertia>,
-    /// CRBA's workspace on trees and on the chains its fused pass does not take: the joint axes `S_i` in
-    /// world coordinates, one array per component (`[omega, vx, vy]`, index `i - 1`), so that
-    /// the entries of H vectorise. Not a result: the fused pass of short chains keeps them in
-    /// registers and does not write them.
+    /// CRBA's inward pass (`crba_rows`, and `crba` outside its short-chain kernel, which keeps
+    /// them in registers): the joint axes `S_i` in world coordinates, one array per component
+    /// (`[omega, vx, vy]`, index `i - 1`), so that the entries of H vectorise.
     pub(crate) crba_s: [Vec<Real>; 3],
     /// CRBA's workspace with `crba_s`: `I^c_i S_i` in world coordinates (`[n, fx, fy]`).
     pub(crate) crba_f: [Vec<Real>; 3],
@@ -104,15 +96,12 @@ impl Data {
             v: vec![Motion::ZERO; nb],
             a: vec![Motion::ZERO; nb],
             f: vec![Force::ZERO; nb],
-            i_c: vec![Inertia::ZERO; nb],
             i_a: vec![ArticulatedInertia::default(); nb],
             p_a: vec![Force::ZERO; nb],
             u_vec: vec![Force::ZERO; nb],
             d_inv: vec![0.0; nb],
             u: vec![0.0; nb],
             c_acc: vec![Motion::ZERO; nb],
-            s_world: vec![Motion::ZERO; nb],
-            f_world: vec![Force::ZERO; nb],
             in_subtree: vec![false; nb],
             sin_q: vec![0.0; n],
             cos_q: vec![1.0; n],

@@ -11,50 +11,41 @@
 //! 2. in the same pass: `S^w_i = 0_X_i S_i`, `F_i = I^c_i S^w_i`, stored as
 //!    structure-of-arrays (one array per component);
 //! 3. `H_ii = S^w_i . F_i + armature_i`; for every ancestor j of i: `H_ji = H_ij = S^w_j . F_i`.
-//!    For a serial chain (`parent(i) = i - 1`) the ancestors of i are 1..i-1 and the
-//!    descendants i+1..n, so column i of H is two contiguous loops over the arrays
-//!    (`S^w_j . F_i` above the diagonal, `S^w_i . F_k` below it) that vectorise, with no
-//!    mirroring pass; a branched tree walks the parent array and writes only the entries
-//!    between a body and its ancestors (the others are zero from `Data::new`).
 //!
-//! A short chain runs the poses and all three steps in one function on fixed-size arrays
-//! (`crba_chain_fixed`), where the separate passes would spend as much on their set-up as on
-//! the arithmetic: up to 8 joints when they are all revolute on unrotated placements, which
-//! takes each body's angle as the sum of the joint angles, with the axes and `F_i` written out
-//! for revolute joints (`revolute_chain_fixed`); up to 4 joints otherwise.
+//! Two kernels, chosen by the model's [`crate::Topology`]:
 //!
-//! Cost: O(n d) for a tree of depth d (O(n^2) for a chain). [`crba_rows`] gives selected rows
-//! in O(n) each from world-frame composites (what the balance model needs: rows 0 and 1).
+//! - **any tree** ([`crba_unchecked`]): the poses of [`poses`], one inward pass ([`inward`]:
+//!   a composite goes to its parent in registers along every chain segment), and the entries:
+//!   a branched tree walks each body's ancestors and writes only the entries between a body and
+//!   its ancestors (the others are zero from `Data::new`); a serial chain, whose ancestors of i
+//!   are 1..i-1 and descendants i+1..n, writes column i as two contiguous loops that vectorise
+//!   ([`chain_entries`]: above the diagonal `S^w_j . F_i`, below it `S^w_i . F_k`), which holds
+//!   the long chains at their speed.
+//! - **a short chain of revolute joints on placements without rotation** (the usual planar
+//!   linkage, up to [`SHORT_CHAIN`] joints; [`short_chain`]): the same steps on fixed-size
+//!   arrays, with the poses from the summed joint angles
+//!   ([`crate::algorithms::kinematics::summed_chain_poses`]); it stays because at these sizes
+//!   the passes' set-up (slice bounds, calls, loop control) costs as much as their arithmetic.
+//!
+//! [`crba_rows`] shares the inward pass and gives selected rows in O(n) each (what the balance
+//! model needs: rows 0 and 1). Cost: O(n d) for a tree of depth d (O(n^2) for a chain).
 
-use crate::algorithms::kinematics::{poses, x_up_from};
+use crate::algorithms::kinematics::{poses, summed_chain_poses};
 use crate::data::{Data, Poses};
 use crate::error::{Error, Result, check_vec};
-use crate::joint::JointType;
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma, trig};
+use crate::spatial::{Force, Inertia, Motion, Real, fma};
 use nalgebra::DMatrix;
-
-/// Composite inertias `data.i_c` (body coordinates) for poses already computed.
-#[inline]
-pub(crate) fn composites(model: &Model, data: &mut Data) {
-    data.i_c[..model.nb].copy_from_slice(&model.inertia);
-    for i in (1..model.nb).rev() {
-        let p = model.parent[i];
-        if p != 0 {
-            let up = data.i_c[i].transform_to_parent(&data.x_up[i]);
-            data.i_c[p] += up;
-        }
-    }
-}
 
 /// `H(q)` into `data.h` (full symmetric matrix); also leaves the poses (`x_up`, `x_world`) and
 /// the composite inertias in world coordinates (`data.i_c_world`).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
-    // a short chain (the topology says so) with a finite q of the right length: the fused
-    // pass, which checks q itself on its fixed-size arrays (cheaper than the general checks);
-    // anything else, bad input included, goes on to them
-    if model.topology.chain && (1..SMALL_FUSED).contains(&n) && FUSED[n - 1](model, data, q) {
+    let t = &model.topology;
+    // a short unrotated revolute chain with a finite q of the right length: the fixed-size
+    // kernel, which checks q itself (cheaper than the general checks); anything else, bad input
+    // included, goes on to them
+    if t.chain && t.unrotated_revolute && (1..=SHORT_CHAIN).contains(&n) && SHORT[n - 1](model, data, q) {
         return Ok(&data.h);
     }
     check_vec("q", q, n)?;
@@ -63,167 +54,58 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
     Ok(&data.h)
 }
 
-/// Below this many joints a chain's [`crba`] runs [`crba_chain_fixed`], which on revolute chains
-/// measured faster than the separate passes up to 8 joints and slower from 10 (docs/benchmarks.md).
-const SMALL_FUSED: usize = 9;
+/// The longest chain that [`crba`] gives to [`short_chain`]: the fixed-size kernel up to here,
+/// where the passes' set-up outweighs their arithmetic (docs/benchmarks.md, "Measured choices").
+pub(crate) const SHORT_CHAIN: usize = 15;
 
-/// Below this many joints a chain that is not all revolute on unrotated placements runs the
-/// passes' arithmetic in [`crba_chain_fixed`], which measured faster than the separate passes up
-/// to 4 joints, even at 5 and slower at 6 (docs/benchmarks.md).
-const SMALL_COMPOSED: usize = 5;
-
-/// One [`crba_chain_fixed`] instance per size below [`SMALL_FUSED`] (index N - 1).
-type FusedFn = fn(&Model, &mut Data, &[Real]) -> bool;
-const FUSED: [FusedFn; SMALL_FUSED - 1] = [
-    crba_chain_fixed::<1>,
-    crba_chain_fixed::<2>,
-    crba_chain_fixed::<3>,
-    crba_chain_fixed::<4>,
-    crba_chain_fixed::<5>,
-    crba_chain_fixed::<6>,
-    crba_chain_fixed::<7>,
-    crba_chain_fixed::<8>,
+/// One [`short_chain`] instance per length (index N - 1).
+type ShortFn = fn(&Model, &mut Data, &[Real]) -> bool;
+const SHORT: [ShortFn; SHORT_CHAIN] = [
+    short_chain::<1>,
+    short_chain::<2>,
+    short_chain::<3>,
+    short_chain::<4>,
+    short_chain::<5>,
+    short_chain::<6>,
+    short_chain::<7>,
+    short_chain::<8>,
+    short_chain::<9>,
+    short_chain::<10>,
+    short_chain::<11>,
+    short_chain::<12>,
+    short_chain::<13>,
+    short_chain::<14>,
+    short_chain::<15>,
 ];
 
-/// The whole CRBA of a chain of N < [`SMALL_FUSED`] joints in one function on fixed-size
-/// arrays: the poses, the inward pass and the entries of [`poses`] and [`crba_unchecked`], with
-/// every intermediate in local arrays and every bound known at compile time, and the same
-/// results written into `data` (poses, world composites, H; the axes and `F_i` stay in
-/// registers). A chain whose joints are all revolute on placements without rotation (the
-/// usual planar linkage) takes [`revolute_chain_fixed`]; any other chain below
-/// [`SMALL_COMPOSED`] joints the same arithmetic as the passes, in the same order.
+/// CRBA of a chain of N revolute joints (either sense) on placements without rotation, on
+/// fixed-size arrays: the same results as the passes (to rounding), written into `data` (poses,
+/// world composites, H). `false`, and nothing written but the poses' stamp, when `q` has not N
+/// entries or a summed angle is not finite or out of the sine kernel's range: the general path
+/// takes (and reports) it.
 ///
-/// It also makes the checks of `crba` on its arrays: `false` (and nothing written) when the
-/// model is not a chain, `q` has not N entries or an angle is not finite (or out of the sine
-/// kernel's range), or the chain is not revolute from [`SMALL_COMPOSED`] joints up, for the
-/// general path to take (and report) it.
-///
-/// Why: at such sizes the separate passes spend as much on their set-up (slice bounds, calls,
-/// loop control) as on the arithmetic, and the general checks (the length and finiteness of
-/// `q`, whether the model is a chain) weigh on a short CRBA (measured in docs/benchmarks.md). Its
-/// twins are the tests `fused_chain_matches_the_passes` and
-/// `fused_chain_refuses_what_the_passes_refuse` below.
+/// With the axis through the body origin `p`, `S^w = sigma [1, p_y, -p_x]`, so `F = I^c S^w`
+/// is four multiply-adds on the composite (mass, first moment, inertia about the world origin)
+/// and `H_rc = S^w_r . F_c` two: computed with every sigma = 1 (the matrix of the same chain
+/// with counterclockwise joints), then rows and columns of clockwise joints negated,
+/// `H = D H+ D` with `D = diag(sigma)`.
 #[inline(never)]
-fn crba_chain_fixed<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
+fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
         v.get(1..).and_then(|v| v.first_chunk::<N>())
     }
-    fn tail_mut<T, const N: usize>(v: &mut [T]) -> Option<&mut [T; N]> {
-        v.get_mut(1..).and_then(|v| v.first_chunk_mut::<N>())
-    }
-    let (Ok(q), Some(joint), Some(x_tree), Some(inertia), Some(arm)) = (
+    let (Ok(q), Some(x_tree), Some(inertia), Some(arm), Some(sign)) = (
         <&[Real; N]>::try_from(q),
-        tail::<_, N>(&model.joint_type),
         tail::<_, N>(&model.x_tree),
         tail::<_, N>(&model.inertia),
         tail::<_, N>(&model.armature),
+        model.topology.signs.first_chunk::<N>(),
     ) else {
         return false;
     };
-    debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
-    // new poses from here (a refusal below leaves stale tokens stale: harmless)
-    let _ = data.new_poses();
-    let (Some(x_up), Some(x_world)) = (tail_mut::<_, N>(&mut data.x_up), tail_mut::<_, N>(&mut data.x_world))
-    else {
+    let Some(xw) = summed_chain_poses(data, sign, q, x_tree) else {
         return false;
     };
-    if model.topology.unrotated_revolute
-        && let Some(&sign) = model.topology.signs.first_chunk::<N>()
-    {
-        return revolute_chain_fixed(
-            sign,
-            q,
-            x_tree,
-            inertia,
-            arm,
-            x_up,
-            x_world,
-            &mut data.i_c_world,
-            &mut data.h,
-        );
-    }
-    // other chains: the passes' arithmetic, fused only where that was measured faster
-    if N >= SMALL_COMPOSED || !q.iter().all(|x| x.is_finite()) {
-        return false;
-    }
-    let (mut sq, mut cq) = ([0.0; N], [0.0; N]);
-    trig::sin_cos_slice(q, &mut sq, &mut cq);
-    let mut xw = [Transform::IDENTITY; N];
-    let mut prev = Transform::IDENTITY;
-    for i in 0..N {
-        let x = x_up_from(joint[i], q[i], sq[i], cq[i], &x_tree[i]);
-        prev = x.compose(&prev);
-        x_up[i] = x;
-        xw[i] = prev;
-    }
-    *x_world = xw;
-    let ([mut s0, mut s1, mut s2], [mut f0, mut f1, mut f2]) = ([[0.0; N]; 3], [[0.0; N]; 3]);
-    let mut icw = [Inertia::ZERO; N];
-    let mut acc = Inertia::ZERO;
-    for k in (0..N).rev() {
-        let (s, f) = chain_inward_step(&mut acc, &inertia[k], joint[k], &xw[k]);
-        icw[k] = acc;
-        (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
-        (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
-    }
-    if let Some(out) = tail_mut::<_, N>(&mut data.i_c_world) {
-        *out = icw;
-    }
-    data.i_c_world[0] = Inertia::ZERO;
-    entries_fixed::<N>(data.h.as_mut_slice(), [&s0, &s1, &s2], [&f0, &f1, &f2], arm);
-    true
-}
-
-/// [`crba_chain_fixed`] when every joint is revolute on a placement without rotation: the
-/// same results (to rounding) by arithmetic written for that case.
-///
-/// 1. Body i's angle is the sum of the joint angles up to i (signed by the joints' senses),
-///    so the rotations come from one block of sines and cosines of those sums, and no body
-///    waits for the product of its parent's rotation;
-/// 2. with the axis through the body origin `p`, `S^w = sigma [1, p_y, -p_x]`, so
-///    `F = I^c S^w` is four multiply-adds on the composite (mass, first moment, inertia about
-///    the world origin), and `H_rc = S^w_r . F_c` two: computed with every sigma = 1 (the
-///    matrix of the same chain with counterclockwise joints), then rows and columns of
-///    clockwise joints negated, `H = D H+ D` with `D = diag(sigma)`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn revolute_chain_fixed<const N: usize>(
-    sign: [Real; N],
-    q: &[Real; N],
-    x_tree: &[Transform; N],
-    inertia: &[Inertia; N],
-    arm: &[Real; N],
-    x_up: &mut [Transform; N],
-    x_world: &mut [Transform; N],
-    i_c_world: &mut [Inertia],
-    h: &mut DMatrix<Real>,
-) -> bool {
-    let (mut theta, mut a) = ([0.0; N], 0.0);
-    for i in 0..N {
-        a += sign[i] * q[i];
-        theta[i] = a;
-    }
-    // an angle out of the kernel's range (or not finite: a non-finite q_i makes theta_i so):
-    // nothing written, the general path takes it
-    let Some((sw, cw)) = trig::sin_cos_in_range(&theta) else {
-        return false;
-    };
-    let mut xw = [Transform::IDENTITY; N];
-    let mut prev = Transform::IDENTITY;
-    for i in 0..N {
-        // the parent's origin added last: each body waits for one addition on its parent
-        let t = prev.inv_rotate(x_tree[i].r);
-        let x = Transform { c: cw[i], s: sw[i], r: [prev.r[0] + t[0], prev.r[1] + t[1]] };
-        // the joint's own rotation (by theta_i - theta_(i-1)) from the two bodies'
-        x_up[i] = Transform {
-            c: fma(x.c, prev.c, x.s * prev.s),
-            s: fma(x.s, prev.c, -(x.c * prev.s)),
-            r: x_tree[i].r,
-        };
-        xw[i] = x;
-        prev = x;
-    }
-    *x_world = xw;
     let (mut f0, mut f1, mut f2) = ([0.0; N], [0.0; N], [0.0; N]);
     let mut icw = [Inertia::ZERO; N];
     let mut acc = Inertia::ZERO;
@@ -236,12 +118,12 @@ fn revolute_chain_fixed<const N: usize>(
         f1[k] = fma(acc.m, y, -acc.h[1]);
         f2[k] = fma(-acc.m, x, acc.h[0]);
     }
-    if let Some((first, rest)) = i_c_world.split_first_mut()
+    if let Some((first, rest)) = data.i_c_world.split_first_mut()
         && let Some(out) = rest.first_chunk_mut::<N>()
     {
         (*first, *out) = (Inertia::ZERO, icw);
     }
-    let Some(h) = h.as_mut_slice().as_chunks_mut::<N>().0.first_chunk_mut::<N>() else {
+    let Some(h) = data.h.as_mut_slice().as_chunks_mut::<N>().0.first_chunk_mut::<N>() else {
         return false;
     };
     let clockwise = sign.iter().any(|&s| s < 0.0);
@@ -264,157 +146,57 @@ fn revolute_chain_fixed<const N: usize>(
     true
 }
 
-/// One body of a chain's inward pass (steps 1 and 2 of the module documentation): the
-/// composite `acc` of the bodies below gains this body's inertia in world coordinates (`x` its
-/// world pose); returns the joint axis `S^w` and `F = I^c S^w`.
-#[inline(always)]
-fn chain_inward_step(
-    acc: &mut Inertia,
-    inertia: &Inertia,
-    joint: JointType,
-    x: &Transform,
-) -> (Motion, Force) {
-    *acc += inertia.transform_to_parent(x);
-    let s = joint.world_s(x);
-    (s, acc.mul_motion(&s))
-}
-
 /// CRBA with poses already computed (see the module documentation).
 #[inline]
 pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
-    let nb = model.nb;
+    inward(model, data);
     let n = model.nv();
-    let chain = model.is_chain();
-    // 1 and 2 in one inward pass: `i_c_world[i]` first collects the children's composites,
-    // then gets body i's own inertia in world coordinates (no transform left in the sum)
-    // local slices of the disjoint fields: their pointers stay in registers through the loop
-    let icw = &mut data.i_c_world[..nb];
-    let x_world = &data.x_world[..nb];
-    let (parent, inertia, joint) = (&model.parent[..nb], &model.inertia[..nb], &model.joint_type[..nb]);
-    let [s0, s1, s2] = &mut data.crba_s;
-    let [f0, f1, f2] = &mut data.crba_f;
-    let n1 = nb - 1;
-    let (s0, s1, s2, f0, f1, f2) =
-        (&mut s0[..n1], &mut s1[..n1], &mut s2[..n1], &mut f0[..n1], &mut f1[..n1], &mut f2[..n1]);
-    if chain {
-        // a chain: the composite of the body below in registers, every slice cut to the
-        // loop's length. The tree loop below does the same for chains, but with the parent
-        // array, its bounds checks and the composites' reset, which measured slower on chains.
-        icw[0] = Inertia::ZERO;
-        let (icw, x_world, inertia, joint) = (&mut icw[1..], &x_world[1..], &inertia[1..], &joint[1..]);
-        let mut acc = Inertia::ZERO;
-        for k in (0..n1).rev() {
-            let (s, f) = chain_inward_step(&mut acc, &inertia[k], joint[k], &x_world[k]);
-            icw[k] = acc;
-            (s0[k], s1[k], s2[k]) = (s.w, s.vx, s.vy);
-            (f0[k], f1[k], f2[k]) = (f.n, f.fx, f.fy);
-        }
-    } else {
-        // a tree: a composite goes to its parent in registers when the parent is the next
-        // body of the pass (along every chain segment of the tree), through memory otherwise,
-        // so that the chains do not wait on a store and its reload per body
-        icw.fill(Inertia::ZERO);
-        let mut carry = Inertia::ZERO;
-        for i in (1..nb).rev() {
-            let x = &x_world[i];
-            let ic = icw[i] + carry + inertia[i].transform_to_parent(x);
-            icw[i] = ic;
-            let p = parent[i];
-            carry = Inertia::ZERO;
-            if p == i - 1 {
-                carry = ic;
-            } else if p != 0 {
-                icw[p] += ic;
-            }
-            let s: Motion = joint[i].world_s(x);
-            let f: Force = ic.mul_motion(&s);
-            (s0[i - 1], s1[i - 1], s2[i - 1]) = (s.w, s.vx, s.vy);
-            (f0[i - 1], f1[i - 1], f2[i - 1]) = (f.n, f.fx, f.fy);
-        }
-    }
-    // 3. the entries
     let [s0, s1, s2] = &data.crba_s;
     let [f0, f1, f2] = &data.crba_f;
     let (s0, s1, s2, f0, f1, f2) = (&s0[..n], &s1[..n], &s2[..n], &f0[..n], &f1[..n], &f2[..n]);
     let h = data.h.as_mut_slice();
-    if chain {
+    if model.topology.chain {
         chain_entries(h, s0, s1, s2, f0, f1, f2, &model.armature[1..]);
-    } else {
-        // entries between bodies on different branches are structurally zero: they are zero
-        // from `Data::new` and no algorithm writes them, so they are not written here (as
-        // Pinocchio's CRBA leaves `Data::M`'s): zeroing them every call measured slower on the biped.
-        debug_assert!(
-            structural_zeros_kept(model, h),
-            "data.h has a nonzero entry between bodies on different branches: H's structural zeros \
-             are set by Data::new and not rewritten by crba, so write into a copy of data.h"
-        );
-        let (parent, armature) = (&model.parent[..nb], &model.armature[..nb]);
-        for i in 1..nb {
-            let c = i - 1;
-            let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
-            // column c (as long as the axes, so one bounds check serves both) and, before it,
-            // the columns of the ancestors, whose row c gets the same entries
-            let (before, rest) = h.split_at_mut(c * n);
-            let col = &mut rest[..n];
-            col[c] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + armature[i];
-            let mut j = parent[i];
-            while j != 0 {
-                let r = j - 1;
-                let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
-                col[r] = v;
-                before[c + r * n] = v;
-                j = parent[j];
-            }
+        return;
+    }
+    // entries between bodies on different branches are structurally zero: they are zero from
+    // `Data::new` and no algorithm writes them, so they are not written here (as Pinocchio's
+    // CRBA leaves `Data::M`'s)
+    debug_assert!(
+        structural_zeros_kept(model, h),
+        "data.h has a nonzero entry between bodies on different branches: H's structural zeros \
+         are set by Data::new and not rewritten by crba, so write into a copy of data.h"
+    );
+    let (parent, armature) = (&model.parent[..model.nb], &model.armature[..model.nb]);
+    for i in 1..model.nb {
+        let c = i - 1;
+        let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
+        // column c and, before it, the columns of the ancestors, whose row c gets the same
+        // entries
+        let (before, rest) = h.split_at_mut(c * n);
+        let col = &mut rest[..n];
+        col[c] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + armature[i];
+        let mut j = parent[i];
+        while j != 0 {
+            let r = j - 1;
+            let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
+            col[r] = v;
+            before[c + r * n] = v;
+            j = parent[j];
         }
     }
 }
 
-/// Whether every entry of `h` between two bodies on different branches (neither an ancestor of
-/// the other) is zero (the debug check of [`crba_unchecked`] on trees).
-fn structural_zeros_kept(model: &Model, h: &[Real]) -> bool {
-    let n = model.nv();
-    (1..model.nb).all(|c| {
-        (1..model.nb)
-            .all(|r| h[(r - 1) + (c - 1) * n] == 0.0 || model.is_ancestor(r, c) || model.is_ancestor(c, r))
-    })
-}
-
-/// Below this many joints [`chain_entries`] takes the straight-line code of [`entries_fixed`]:
-/// up to here the columns are too short for the vector loops (4 lanes, unrolled twice) to
-/// leave their scalar remainders, and their set-up per column costs more than the entries
-/// (instruction counts in docs/benchmarks.md).
-const SMALL: usize = 16;
-
-/// One [`entries_fixed`] instance per size below [`SMALL`] (index N - 1).
-type EntriesFn = fn(&mut [Real], [&[Real]; 3], [&[Real]; 3], &[Real]);
-const FIXED: [EntriesFn; SMALL - 1] = [
-    entries_fixed::<1>,
-    entries_fixed::<2>,
-    entries_fixed::<3>,
-    entries_fixed::<4>,
-    entries_fixed::<5>,
-    entries_fixed::<6>,
-    entries_fixed::<7>,
-    entries_fixed::<8>,
-    entries_fixed::<9>,
-    entries_fixed::<10>,
-    entries_fixed::<11>,
-    entries_fixed::<12>,
-    entries_fixed::<13>,
-    entries_fixed::<14>,
-    entries_fixed::<15>,
-];
-
 /// The entries of H for a serial chain, column by column, all of them (no mirroring pass):
-/// column c holds `S^w_j . F_c` for the ancestors j < c and `S^w_c . F_k` for the
-/// descendants k > c, two contiguous 3-term loops over the structure-of-arrays.
+/// column c holds `S^w_j . F_c` for the ancestors j < c and `S^w_c . F_k` for the descendants
+/// k > c, two contiguous 3-term loops that vectorise, where a tree walks the parent array.
 ///
-/// Not inlined on purpose: as arguments the slices are known not to overlap, so these loops
-/// vectorise; inlined into `crba_unchecked`, where all of them are borrowed from `Data`, the
-/// compiler cannot prove that and emits alias checks and a scalar fallback around
-/// bounds-checked blocks (docs/benchmarks.md). The twin of this kernel is the
-/// plain definition in the test below.
+/// Not inlined, and every slice its own argument, on purpose: as arguments the slices are known
+/// not to overlap, so these loops vectorise without alias checks; inlined into
+/// `crba_unchecked`, where all of them are borrowed from `Data`, the compiler cannot prove that
+/// and emits alias checks and a scalar fallback.
 #[inline(never)]
+#[allow(clippy::too_many_arguments)]
 fn chain_entries(
     h: &mut [Real],
     s0: &[Real],
@@ -431,11 +213,6 @@ fn chain_entries(
         return;
     }
     let (s1, s2, f0, f1, f2, armature) = (&s1[..n], &s2[..n], &f0[..n], &f1[..n], &f2[..n], &armature[..n]);
-    if n < SMALL {
-        // a few entries: straight-line code beats setting up vector loops per column
-        FIXED[n - 1](h, [s0, s1, s2], [f0, f1, f2], armature);
-        return;
-    }
     for (c, col) in h.chunks_exact_mut(n).enumerate() {
         let (above, rest) = col.split_at_mut(c);
         let (diag, below) = rest.split_at_mut(1);
@@ -453,35 +230,55 @@ fn chain_entries(
     }
 }
 
-/// [`chain_entries`] for a chain of N < [`SMALL`] joints on fixed-size arrays: every bound is known at
-/// compile time, so the loops unroll into straight-line code without bounds checks (fewer
-/// instructions than the same loops over slices). Each entry above the diagonal is
-/// computed once and stored on both sides.
-#[inline(always)]
-fn entries_fixed<const N: usize>(h: &mut [Real], s: [&[Real]; 3], f: [&[Real]; 3], armature: &[Real]) {
-    fn arrays<const N: usize>(v: [&[Real]; 3]) -> [Option<&[Real; N]>; 3] {
-        v.map(|x| x.first_chunk::<N>())
-    }
-    let (Some(h), [Some(s0), Some(s1), Some(s2)], [Some(f0), Some(f1), Some(f2)], Some(arm)) = (
-        h.as_chunks_mut::<N>().0.first_chunk_mut::<N>(),
-        arrays::<N>(s),
-        arrays::<N>(f),
-        armature.first_chunk::<N>(),
-    ) else {
-        return;
-    };
-    for c in 0..N {
-        for r in 0..c {
-            let v = fma(s0[r], f0[c], fma(s1[r], f1[c], s2[r] * f2[c]));
-            h[c][r] = v;
-            h[r][c] = v;
+/// Steps 1 and 2 of the module documentation at the current poses: `data.i_c_world`, and the
+/// axes `S^w_i` and `F_i` in `data.crba_s`, `data.crba_f` (index `i - 1`).
+#[inline]
+pub(crate) fn inward(model: &Model, data: &mut Data) {
+    let nb = model.nb;
+    // local slices of the disjoint fields: their pointers stay in registers through the loop
+    let icw = &mut data.i_c_world[..nb];
+    let x_world = &data.x_world[..nb];
+    let (parent, inertia, joint) = (&model.parent[..nb], &model.inertia[..nb], &model.joint_type[..nb]);
+    let [s0, s1, s2] = &mut data.crba_s;
+    let [f0, f1, f2] = &mut data.crba_f;
+    let n1 = nb - 1;
+    let (s0, s1, s2, f0, f1, f2) =
+        (&mut s0[..n1], &mut s1[..n1], &mut s2[..n1], &mut f0[..n1], &mut f1[..n1], &mut f2[..n1]);
+    // a composite goes to its parent in registers when the parent is the next body of the pass
+    // (along a chain and every chain segment of a tree), through memory otherwise, so that a
+    // chain does not wait on a store and its reload per body
+    icw.fill(Inertia::ZERO);
+    let mut carry = Inertia::ZERO;
+    for i in (1..nb).rev() {
+        let x = &x_world[i];
+        let ic = icw[i] + carry + inertia[i].transform_to_parent(x);
+        icw[i] = ic;
+        let p = parent[i];
+        carry = Inertia::ZERO;
+        if p == i - 1 {
+            carry = ic;
+        } else if p != 0 {
+            icw[p] += ic;
         }
-        h[c][c] = fma(s0[c], f0[c], fma(s1[c], f1[c], s2[c] * f2[c])) + arm[c];
+        let s: Motion = joint[i].world_s(x);
+        let f: Force = ic.mul_motion(&s);
+        (s0[i - 1], s1[i - 1], s2[i - 1]) = (s.w, s.vx, s.vy);
+        (f0[i - 1], f1[i - 1], f2[i - 1]) = (f.n, f.fx, f.fy);
     }
 }
 
+/// Whether every entry of `h` between two bodies on different branches (neither an ancestor of
+/// the other) is zero (the debug check of [`crba_unchecked`] on trees).
+fn structural_zeros_kept(model: &Model, h: &[Real]) -> bool {
+    let n = model.nv();
+    (1..model.nb).all(|c| {
+        (1..model.nb)
+            .all(|r| h[(r - 1) + (c - 1) * n] == 0.0 || model.is_ancestor(r, c) || model.is_ancestor(c, r))
+    })
+}
+
 /// Selected rows of `H(q)` without forming the rest: `out` (rows.len() x nv) gets row `rows[k]`
-/// (a q index) in its row k. Each row costs O(n) after one O(n) pass for the composite inertias.
+/// (a q index) in its row k. Each row costs O(n) after the O(n) inward pass of [`crba`].
 /// Returns what the rows are made of ([`Composites`]: per body, in world coordinates, the joint
 /// axis, the composite inertia and their product), with the poses it computed.
 pub fn crba_rows<'a>(
@@ -526,22 +323,24 @@ pub struct Composites<'a> {
 }
 
 impl<'a> Composites<'a> {
-    /// The joint axis of body `i` in world coordinates.
+    /// The joint axis of body `i` (1..nb) in world coordinates.
     #[inline]
     pub fn axis_world(&self, i: usize) -> Motion {
-        self.data.s_world[i]
+        let [s0, s1, s2] = &self.data.crba_s;
+        Motion::new(s0[i - 1], s1[i - 1], s2[i - 1])
     }
 
-    /// `F_i = I^c_i S^w_i`, world coordinates.
+    /// `F_i = I^c_i S^w_i` of body `i` (1..nb), world coordinates.
     #[inline]
     pub fn force_world(&self, i: usize) -> Force {
-        self.data.f_world[i]
+        let [f0, f1, f2] = &self.data.crba_f;
+        Force::new(f0[i - 1], f1[i - 1], f2[i - 1])
     }
 
     /// The composite inertia of the subtree at body `i`, world coordinates.
     #[inline]
     pub fn composite_world(&self, i: usize) -> Inertia {
-        self.data.i_c[i].transform_to_parent(&self.data.x_world[i])
+        self.data.i_c_world[i]
     }
 
     /// The `Data` the rows were computed in.
@@ -566,43 +365,33 @@ fn check_rows(n: usize, rows: &[usize], out: &DMatrix<Real>) -> Result<()> {
     Ok(())
 }
 
+/// The inward pass, then each row from its ancestors and its subtree.
 fn rows_unchecked(model: &Model, data: &mut Data, rows: &[usize], out: &mut DMatrix<Real>) {
-    composites(model, data);
-    world_axes(model, data);
+    inward(model, data);
+    let ([s0, s1, s2], [f0, f1, f2]) = (&data.crba_s, &data.crba_f);
+    let axis = |i: usize| Motion::new(s0[i - 1], s1[i - 1], s2[i - 1]);
+    let force = |i: usize| Force::new(f0[i - 1], f1[i - 1], f2[i - 1]);
+    let in_subtree = &mut data.in_subtree;
     for (k, &r) in rows.iter().enumerate() {
-        row_unchecked(model, data, r + 1, out, k);
-    }
-}
-
-/// `s_world` and `f_world` from poses and composites.
-#[inline]
-pub(crate) fn world_axes(model: &Model, data: &mut Data) {
-    for i in 1..model.nb {
-        let jt = model.joint_type[i];
-        let x = data.x_world[i];
-        data.s_world[i] = jt.world_s(&x);
-        data.f_world[i] = x.inv_apply_force(&jt.inertia_s(&data.i_c[i]));
-    }
-}
-
-/// Row of body `b` into row `k` of `out`, from `s_world`/`f_world`.
-#[inline]
-pub(crate) fn row_unchecked(model: &Model, data: &mut Data, b: usize, out: &mut DMatrix<Real>, k: usize) {
-    for j in 1..b {
-        out[(k, j - 1)] = 0.0;
-        data.in_subtree[j] = false;
-    }
-    data.in_subtree[b] = true;
-    out[(k, b - 1)] = data.s_world[b].dot(&data.f_world[b]) + model.armature[b];
-    for j in b + 1..model.nb {
-        let inside = data.in_subtree[model.parent[j]];
-        data.in_subtree[j] = inside;
-        out[(k, j - 1)] = if inside { data.s_world[b].dot(&data.f_world[j]) } else { 0.0 };
-    }
-    let mut j = model.parent[b];
-    while j != 0 {
-        out[(k, j - 1)] = data.s_world[j].dot(&data.f_world[b]);
-        j = model.parent[j];
+        let b = r + 1;
+        let (sb, fb) = (axis(b), force(b));
+        out.row_mut(k).fill(0.0);
+        out[(k, r)] = sb.dot(&fb) + model.armature[b];
+        let mut j = model.parent[b];
+        while j != 0 {
+            out[(k, j - 1)] = axis(j).dot(&fb);
+            j = model.parent[j];
+        }
+        // the subtree of b: the bodies after it whose parent is in it
+        in_subtree[..b].fill(false);
+        in_subtree[b] = true;
+        for j in b + 1..model.nb {
+            let inside = in_subtree[model.parent[j]];
+            in_subtree[j] = inside;
+            if inside {
+                out[(k, j - 1)] = sb.dot(&force(j));
+            }
+        }
     }
 }
 
@@ -650,72 +439,68 @@ mod tests {
         })
     }
 
-    /// The fused small-chain CRBA against the separate passes it replaces: the same H, poses
-    /// and composites. With a prismatic joint or a rotated placement (`mixed_chain`) it is the
-    /// same arithmetic, so to the last bit for the poses; on a revolute chain the bodies'
-    /// rotations come from the summed angles, one more rounding of the angle, so to 1e-15.
+    /// The short-chain kernel against the tree kernel it stands in for: the same H, poses and
+    /// composites. The bodies' rotations come from the summed angles (one more rounding of the
+    /// angle), so to 1e-15; a chain with a prismatic joint or a rotated placement
+    /// (`mixed_chain`) is not given to it.
     #[test]
-    fn fused_chain_matches_the_passes() {
+    fn short_chain_matches_the_tree_kernel() {
         let mut worst_h: Real = 0.0;
-        for n in 1..SMALL_FUSED {
-            for (model, summed) in [(mixed_chain(n), false), (revolute_chain(n), true)] {
-                assert_eq!(model.topology().is_unrotated_revolute(), summed, "n {n}: which poses");
-                let (mut fused, mut passes) = (Data::new(&model), Data::new(&model));
-                for t in 0..20 {
-                    let q: Vec<Real> =
-                        (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
-                    crba(&model, &mut fused, &q).expect("crba");
-                    poses(&model, &mut passes, &q);
-                    crba_unchecked(&model, &mut passes);
-                    // the poses and composites: the same bits (the passes' arithmetic), or
-                    // within 16 roundings of their scale (the summed angles, up to 8 bodies
-                    // deep); H: within 8 roundings of its largest entry (its small entries are
-                    // differences)
-                    let tol: Real = if summed { 16.0 * Real::EPSILON } else { 0.0 };
-                    let h_max = passes.h.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
-                    for (a, b) in fused.h.iter().zip(passes.h.iter()) {
-                        worst_h = worst_h.max((a - b).abs() / h_max);
-                        assert!((a - b).abs() <= 8.0 * Real::EPSILON * h_max, "n {n}: H {a} against {b}");
-                    }
-                    for i in 0..model.nb {
-                        let (xa, xb) = (fused.x_up[i], passes.x_up[i]);
-                        let (wa, wb) = (fused.x_world[i], passes.x_world[i]);
-                        let (ia, ib) = (fused.i_c_world[i], passes.i_c_world[i]);
-                        // each quantity against the scale of its own kind (a pose's rotation
-                        // and origin, a composite's largest component)
-                        let ic_scale = ib.m.max(ib.h[0].abs()).max(ib.h[1].abs()).max(ib.i_o.abs());
-                        for (a, b, scale) in [
-                            (xa.c, xb.c, 1.0),
-                            (xa.s, xb.s, 1.0),
-                            (xa.r[0], xb.r[0], 1.0 + xb.r[0].abs().max(xb.r[1].abs())),
-                            (xa.r[1], xb.r[1], 1.0 + xb.r[0].abs().max(xb.r[1].abs())),
-                            (wa.c, wb.c, 1.0),
-                            (wa.s, wb.s, 1.0),
-                            (wa.r[0], wb.r[0], 1.0 + wb.r[0].abs().max(wb.r[1].abs())),
-                            (wa.r[1], wb.r[1], 1.0 + wb.r[0].abs().max(wb.r[1].abs())),
-                            (ia.m, ib.m, ic_scale),
-                            (ia.h[0], ib.h[0], ic_scale),
-                            (ia.h[1], ib.h[1], ic_scale),
-                            (ia.i_o, ib.i_o, ic_scale),
-                        ] {
-                            assert!(
-                                (a - b).abs() <= tol * scale,
-                                "n {n}, body {i}: {a} against {b} (summed {summed})"
-                            );
-                        }
+        for n in 1..=SHORT_CHAIN {
+            assert!(!mixed_chain(n).topology().is_unrotated_revolute(), "n {n}: mixed");
+            let model = revolute_chain(n);
+            assert!(model.topology().is_unrotated_revolute(), "n {n}: revolute");
+            let (mut short, mut passes) = (Data::new(&model), Data::new(&model));
+            for t in 0..20 {
+                let q: Vec<Real> = (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
+                assert!(SHORT[n - 1](&model, &mut short, &q), "n {n}: taken");
+                poses(&model, &mut passes, &q);
+                crba_unchecked(&model, &mut passes);
+                // the poses and composites within 16 roundings of their scale (the summed
+                // angles, up to 15 bodies deep); H within 8 roundings of its largest entry (its
+                // small entries are differences)
+                let tol = 16.0 * Real::EPSILON;
+                let h_max = passes.h.iter().fold(0.0, |m: Real, x| m.max(x.abs()));
+                for (a, b) in short.h.iter().zip(passes.h.iter()) {
+                    worst_h = worst_h.max((a - b).abs() / h_max);
+                    assert!((a - b).abs() <= 8.0 * Real::EPSILON * h_max, "n {n}: H {a} against {b}");
+                }
+                for i in 0..model.nb {
+                    let (xa, xb) = (short.x_up[i], passes.x_up[i]);
+                    let (wa, wb) = (short.x_world[i], passes.x_world[i]);
+                    let (ia, ib) = (short.i_c_world[i], passes.i_c_world[i]);
+                    // each quantity against the scale of its own kind (a pose's rotation and
+                    // origin, a composite's largest component)
+                    let ic_scale = ib.m.max(ib.h[0].abs()).max(ib.h[1].abs()).max(ib.i_o.abs());
+                    let r_scale = |x: &crate::spatial::Transform| 1.0 + x.r[0].abs().max(x.r[1].abs());
+                    for (a, b, scale) in [
+                        (xa.c, xb.c, 1.0),
+                        (xa.s, xb.s, 1.0),
+                        (xa.r[0], xb.r[0], r_scale(&xb)),
+                        (xa.r[1], xb.r[1], r_scale(&xb)),
+                        (wa.c, wb.c, 1.0),
+                        (wa.s, wb.s, 1.0),
+                        (wa.r[0], wb.r[0], r_scale(&wb)),
+                        (wa.r[1], wb.r[1], r_scale(&wb)),
+                        (ia.m, ib.m, ic_scale),
+                        (ia.h[0], ib.h[0], ic_scale),
+                        (ia.h[1], ib.h[1], ic_scale),
+                        (ia.i_o, ib.i_o, ic_scale),
+                    ] {
+                        assert!((a - b).abs() <= tol * scale, "n {n}, body {i}: {a} against {b}");
                     }
                 }
             }
         }
-        eprintln!("fused CRBA against the passes: H within {worst_h:.1e} of its largest entry");
+        eprintln!("short-chain CRBA against the tree kernel: H within {worst_h:.1e} of its largest entry");
     }
 
-    /// Bad input to the fused pass is the general path's: a wrong length or a non-finite angle
-    /// anywhere is a typed error naming it; an angle beyond the sine kernel's range is no
-    /// error, and gives the separate passes' H.
+    /// Bad input to the short-chain kernel is the general path's: a wrong length or a
+    /// non-finite angle anywhere is a typed error naming it; an angle beyond the sine kernel's
+    /// range is no error, and gives the tree kernel's H.
     #[test]
-    fn fused_chain_refuses_what_the_passes_refuse() {
-        for n in 1..SMALL_FUSED {
+    fn short_chain_refuses_what_the_passes_refuse() {
+        for n in 1..=SHORT_CHAIN {
             for model in [mixed_chain(n), revolute_chain(n)] {
                 let mut data = Data::new(&model);
                 let q: Vec<Real> = (0..n).map(|k| 0.3 * k as Real - 0.5).collect();
@@ -743,6 +528,80 @@ mod tests {
         }
     }
 
+    /// A tree of `nb - 1` bodies on the parents `parent(i) < i`, with joints of every kind on
+    /// rotated placements, and armature.
+    fn tree(nb: usize, parent: impl Fn(usize) -> usize) -> Model {
+        let mut b = ModelBuilder::new();
+        for i in 1..nb {
+            let p = parent(i);
+            let x = i as Real;
+            let joint = match i % 3 {
+                0 => JointSpec::revolute(&format!("j{i}")),
+                1 => JointSpec::prismatic(&format!("j{i}"), [(0.3 * x).cos(), (0.3 * x).sin()]),
+                _ => JointSpec::revolute_cw(&format!("j{i}")),
+            };
+            let joint = JointSpec {
+                armature: 0.01 * x,
+                ..joint.at_pose(0.2 + 0.05 * x, 0.1 * (2.0 * x).sin(), 0.7 * x)
+            };
+            let inertia = Inertia::new(1.0 + 0.2 * (x).sin(), [0.1 * x.cos(), 0.05], 0.02 + 0.01 * x);
+            let name = format!("b{i}");
+            let parent = if p == 0 { "world".to_string() } else { format!("b{p}") };
+            b.add_body(&name, &parent, joint, inertia).expect("valid");
+        }
+        b.build().expect("valid tree")
+    }
+
+    /// The tree kernel against H taken column by column from the inverse dynamics
+    /// (`H e_j = rnea(q, 0, e_j) - rnea(q, 0, 0)`), on a chain of every joint kind (its
+    /// contiguous columns) and on trees in depth-first and other numberings (the parent walk),
+    /// with the structural zeros zero.
+    #[test]
+    fn tree_kernel_matches_the_inverse_dynamics() {
+        type Shape = (&'static str, usize, fn(usize) -> usize);
+        let shapes: [Shape; 5] = [
+            ("chain", 20, |i| i - 1),
+            ("two branches, depth-first", 13, |i| if i == 7 { 1 } else { i - 1 }),
+            ("binary, breadth-first", 16, |i| i / 2),
+            ("branches on the base", 9, |i| if i % 3 == 1 { 0 } else { i - 1 }),
+            ("star", 7, |_| 0),
+        ];
+        for (name, nb, parent) in shapes {
+            let model = tree(nb, parent);
+            let n = model.nv();
+            let mut data = Data::new(&model);
+            let mut rd = Data::new(&model);
+            for t in 0..5 {
+                let q: Vec<Real> = (0..n).map(|k| (0.7 * t as Real + 1.3 * k as Real).sin() * 2.0).collect();
+                let h = crba(&model, &mut data, &q).expect("crba").clone();
+                let zero = vec![0.0; n];
+                let c: Vec<Real> =
+                    crate::rnea(&model, &mut rd, &q, &zero, &zero, crate::ExternalForces::None)
+                        .expect("rnea")
+                        .iter()
+                        .copied()
+                        .collect();
+                for j in 0..n {
+                    let mut e = zero.clone();
+                    e[j] = 1.0;
+                    let tau = crate::rnea(&model, &mut rd, &q, &zero, &e, crate::ExternalForces::None)
+                        .expect("rnea");
+                    for i in 0..n {
+                        let want = tau[i] - c[i];
+                        assert!(
+                            (h[(i, j)] - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                            "{name}: H[{i}, {j}] {} against {want}",
+                            h[(i, j)]
+                        );
+                        if !model.is_ancestor(i + 1, j + 1) && !model.is_ancestor(j + 1, i + 1) {
+                            assert_eq!(h[(i, j)], 0.0, "{name}: a structural zero at ({i}, {j})");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// H's structural zeros on a tree are left to `Data::new`: a caller's write into one of them
     /// is caught by the debug check (and the same entries, left alone, stay zero through calls).
     #[test]
@@ -759,30 +618,5 @@ mod tests {
         assert_eq!(data.h[(l - 1, r - 1)], 0.0);
         data.h[(l - 1, r - 1)] = 1.0;
         let _ = crba(&model, &mut data, &q);
-    }
-
-    /// The chain kernel against the definition `H_ij = S^w_min(i,j) . F_max(i,j)` (+ armature
-    /// on the diagonal), for sizes around the vector widths.
-    #[test]
-    fn chain_entries_match_the_definition() {
-        for n in 1..19 {
-            let v = |k: usize, s: Real| (k as Real * 0.37 + s).sin();
-            let s: Vec<Vec<Real>> = (0..3).map(|t| (0..n).map(|k| v(k, t as Real)).collect()).collect();
-            let f: Vec<Vec<Real>> = (0..3).map(|t| (0..n).map(|k| v(k, 5.0 + t as Real)).collect()).collect();
-            let arm: Vec<Real> = (0..n).map(|k| 0.1 * k as Real).collect();
-            let mut h = vec![Real::NAN; n * n];
-            chain_entries(&mut h, &s[0], &s[1], &s[2], &f[0], &f[1], &f[2], &arm);
-            for c in 0..n {
-                for r in 0..n {
-                    let (a, d) = (r.min(c), r.max(c));
-                    let mut want = s[0][a] * f[0][d] + s[1][a] * f[1][d] + s[2][a] * f[2][d];
-                    if r == c {
-                        want += arm[c];
-                    }
-                    let got = h[r + c * n];
-                    assert!((got - want).abs() <= 1e-15 * (1.0 + want.abs()), "n {n} ({r}, {c})");
-                }
-            }
-        }
     }
 }

@@ -15,7 +15,7 @@ use crate::data::{Data, Poses};
 use crate::error::{Result, check_vec};
 use crate::joint::JointType;
 use crate::model::Model;
-use crate::spatial::{Motion, Real, Transform, trig};
+use crate::spatial::{Motion, Real, Transform, fma, trig};
 use nalgebra::DMatrix;
 
 /// Poses only: writes `x_up` and `x_world`; returns their token, for the functions that reuse
@@ -80,6 +80,47 @@ pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
         x_up[i] = x;
         x_world[i] = prev;
     }
+}
+
+/// The poses of a chain of N revolute joints (senses `sign`) on placements without rotation,
+/// from the summed joint angles: body i's angle is `theta_i = sum of sign_j q_j` up to i, so the
+/// rotations come from one block of sines and cosines and no body waits for its parent's
+/// rotation product. Writes `x_up`, `x_world` (bodies 1..=N) with a new stamp and returns the
+/// world poses; `None` (nothing written but the stamp) when an angle is not finite or out of
+/// the sine kernel's range. The short-chain kernel of CRBA forms its poses here.
+#[inline(always)]
+pub(crate) fn summed_chain_poses<const N: usize>(
+    data: &mut Data,
+    sign: &[Real; N],
+    q: &[Real; N],
+    x_tree: &[Transform; N],
+) -> Option<[Transform; N]> {
+    debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
+    let _ = data.new_poses();
+    let (mut theta, mut a) = ([0.0; N], 0.0);
+    for i in 0..N {
+        a += sign[i] * q[i];
+        theta[i] = a;
+    }
+    let (sw, cw) = trig::sin_cos_in_range(&theta)?;
+    let x_up = data.x_up.get_mut(1..)?.first_chunk_mut::<N>()?;
+    let mut xw = [Transform::IDENTITY; N];
+    let mut prev = Transform::IDENTITY;
+    for i in 0..N {
+        // the parent's origin added last: each body waits for one addition on its parent
+        let t = prev.inv_rotate(x_tree[i].r);
+        let x = Transform { c: cw[i], s: sw[i], r: [prev.r[0] + t[0], prev.r[1] + t[1]] };
+        // the joint's own rotation (by theta_i - theta_(i-1)) from the two bodies'
+        x_up[i] = Transform {
+            c: fma(x.c, prev.c, x.s * prev.s),
+            s: fma(x.s, prev.c, -(x.c * prev.s)),
+            r: x_tree[i].r,
+        };
+        xw[i] = x;
+        prev = x;
+    }
+    *data.x_world.get_mut(1..)?.first_chunk_mut::<N>()? = xw;
+    Some(xw)
 }
 
 /// `data.sin_q`, `data.cos_q` for every joint variable, in one vectorised pass.
