@@ -214,6 +214,25 @@ pub enum WriteError<E> {
     Output(OutputError),
 }
 
+// transparent: the message and the source are the wrapped error's
+impl<E: std::fmt::Display> std::fmt::Display for WriteError<E> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            WriteError::Write(e) => e.fmt(f),
+            WriteError::Output(e) => e.fmt(f),
+        }
+    }
+}
+
+impl<E: std::error::Error + 'static> std::error::Error for WriteError<E> {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            WriteError::Write(e) => e.source(),
+            WriteError::Output(e) => e.source(),
+        }
+    }
+}
+
 /// A file being written under a temporary name (see [`OutputDir::file`]).
 #[derive(Debug)]
 pub struct AtomicFile {
