@@ -243,9 +243,11 @@ const COLORS: [RGBColor; 6] = [
 
 /// A tick label of at most about 9 characters: plain for moderate magnitudes, else in
 /// scientific notation (so that the labels of a long run or of huge values do not overlap).
-fn tick(v: Real) -> String {
+/// `half_span` is half the axis's width: a value within its round-off (the tick at zero that
+/// the axis's steps reach as `-1.1e-16`, say) is labelled 0.
+fn tick(v: Real, half_span: Real) -> String {
     let a = v.abs();
-    if a == 0.0 {
+    if a <= 1e-12 * half_span.abs() {
         "0".into()
     } else if (1e-3..1e5).contains(&a) {
         let s = format!("{v:.4}");
@@ -302,8 +304,8 @@ where
         .x_desc("t (s)")
         .y_desc(p.y_label)
         .x_labels(8)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| tick(*v, 0.5 * t1 - 0.5 * t0))
+        .y_label_formatter(&|v| tick(*v, 0.5 * hi - 0.5 * lo))
         .max_light_lines(1)
         .light_line_style(RGBColor(240, 240, 240))
         .draw()
@@ -741,13 +743,17 @@ mod tests {
 
     #[test]
     fn tick_labels_are_short() {
-        assert_eq!(tick(0.0), "0");
-        assert_eq!(tick(2.5), "2.5");
-        assert_eq!(tick(-0.125), "-0.125");
-        assert_eq!(tick(10000.0), "10000");
-        assert_eq!(tick(100000.0), "1.00e5");
-        assert_eq!(tick(1e20), "1.00e20");
-        assert_eq!(tick(-2e-7), "-2.00e-7");
+        assert_eq!(tick(0.0, 1.0), "0");
+        assert_eq!(tick(2.5, 1.0), "2.5");
+        assert_eq!(tick(-0.125, 1.0), "-0.125");
+        assert_eq!(tick(10000.0, 1.0), "10000");
+        assert_eq!(tick(100000.0, 1.0), "1.00e5");
+        assert_eq!(tick(1e20, 1.0), "1.00e20");
+        assert_eq!(tick(-2e-7, 1.0), "-2.00e-7");
+        // round-off of the axis's steps at zero, and small values on a small axis
+        assert_eq!(tick(-1.11e-16, 0.5), "0");
+        assert_eq!(tick(0.0, 0.0), "0");
+        assert_eq!(tick(-2e-7, 1e-6), "-2.00e-7");
     }
 
     #[test]
