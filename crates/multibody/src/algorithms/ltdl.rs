@@ -20,12 +20,6 @@ use crate::model::Model;
 use crate::spatial::{Real, fma};
 use nalgebra::{DMatrix, DVector};
 
-/// Whether every body's parent is the previous body (a serial chain: H is dense).
-#[inline]
-fn is_chain(model: &Model) -> bool {
-    (1..model.nb).all(|i| model.parent[i] == i - 1)
-}
-
 /// Factorises `h` in place with the model's tree structure: on return its diagonal holds D and
 /// its strict upper triangle holds L transposed (`L_ki` at `(i, k)`, i < k); the strict lower
 /// triangle is left as it was. Errors on a non-positive pivot.
@@ -37,7 +31,7 @@ pub fn ltdl_factor(model: &Model, h: &mut DMatrix<Real>) -> Result<()> {
     if h.nrows() != n || h.ncols() != n {
         return Err(Error::SizeMismatch { what: "H", expected: n * n, got: h.len() });
     }
-    let chain = is_chain(model);
+    let chain = model.topology.chain;
     let h = h.as_mut_slice();
     if chain {
         return match n {
@@ -220,7 +214,7 @@ pub fn ltdl_solve(model: &Model, l: &DMatrix<Real>, b: &mut [Real]) -> Result<()
 /// [`ltdl_solve`] for sizes the caller has checked.
 pub(crate) fn solve_unchecked(model: &Model, l: &DMatrix<Real>, b: &mut [Real]) {
     let n = model.nv();
-    let chain = is_chain(model);
+    let chain = model.topology.chain;
     let l = l.as_slice();
     if chain && n < 8 {
         match n {
