@@ -310,3 +310,11 @@ pub(crate) fn actuated_joints(spec: &ExperimentSpec) -> Result<Vec<usize>> {
     act.sort_unstable();
     Ok(act)
 }
+
+/// The built-in default run: the paper's section 5 ([`ExperimentSpec::paper_section5`]), which
+/// `cargo run --release` runs.
+impl Default for ExperimentSpec {
+    fn default() -> Self {
+        Self::paper_section5()
+    }
+}
