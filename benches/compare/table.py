@@ -194,7 +194,7 @@ PHASES = [
     ("sincos", "n sin_cos alone"),
     ("crba", "CRBA"),
     ("crba_rows01", "rows 0, 1 of H only (`crba_rows`)"),
-    ("balance_update", "balance plant gains (`BalanceSystem::update`)"),
+    ("balance_update", "balance plant gains (`gains::plant_gains`)"),
     ("bias", "bias C (RNEA, qdd = 0)"),
     ("copy_h", "copy H"),
     ("copy_h+ltdl_factor", "copy H + LTDL factor"),
