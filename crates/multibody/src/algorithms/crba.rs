@@ -41,17 +41,24 @@ use nalgebra::DMatrix;
 /// the composite inertias in world coordinates (`data.i_c_world`).
 pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMatrix<Real>> {
     let n = model.nv();
-    let t = &model.topology;
     // a short unrotated revolute chain with a finite q of the right length: the fixed-size
     // kernel, which checks q itself (cheaper than the general checks); anything else, bad input
     // included, goes on to them
-    if t.chain && t.unrotated_revolute && (1..=SHORT_CHAIN).contains(&n) && SHORT[n - 1](model, data, q) {
+    if short_chain_crba(model, data, q) {
         return Ok(&data.h);
     }
     check_vec("q", q, n)?;
     poses(model, data, q);
     crba_unchecked(model, data);
     Ok(&data.h)
+}
+
+/// [`short_chain`] when the topology and the length of `q` call for it: `true` when it wrote
+/// the poses, composites and H, `false` (nothing written but the poses' stamp) otherwise.
+#[inline]
+pub(crate) fn short_chain_crba(model: &Model, data: &mut Data, q: &[Real]) -> bool {
+    let (t, n) = (&model.topology, model.nv());
+    t.chain && t.unrotated_revolute && (1..=SHORT_CHAIN).contains(&n) && SHORT[n - 1](model, data, q)
 }
 
 /// The longest chain that [`crba`] gives to [`short_chain`]: the fixed-size kernel up to here,

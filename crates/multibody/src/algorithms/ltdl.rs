@@ -12,7 +12,7 @@
 //! Cost: O(n d^2) to factor and O(n d) to solve (d the depth); for a chain this is the dense
 //! O(n^3 / 6) and O(n^2), for a branched tree much less.
 
-use crate::algorithms::crba::crba_unchecked;
+use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
@@ -286,11 +286,15 @@ pub fn forward_dynamics_crba<'a>(
     check_vec("qd", qd, n)?;
     check_vec("tau", tau, n)?;
     f_ext.check(n)?;
-    // the bias forces with the poses formed in their outward pass, then H from those poses
+    // the bias forces with the poses formed in their outward pass, then H from those poses (a
+    // short unrotated revolute chain: by CRBA's fixed-size kernel, faster at those sizes even
+    // with its own poses)
     let mut c = std::mem::take(&mut data.c);
     rnea_passes(model, data, Some(q), Some(qd), None, f_ext, true, c.as_mut_slice());
     data.c = c;
-    crba_unchecked(model, data);
+    if !short_chain_crba(model, data, q) {
+        crba_unchecked(model, data);
+    }
     data.l.copy_from(&data.h);
     ltdl_factor(model, &mut data.l)?;
     for k in 0..n {
