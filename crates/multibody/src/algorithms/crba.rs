@@ -34,7 +34,7 @@ use crate::algorithms::kinematics::{poses, summed_chain_poses};
 use crate::data::{Data, Poses};
 use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real, fma};
+use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma};
 use nalgebra::DMatrix;
 
 /// `H(q)` into `data.h` (full symmetric matrix); also leaves the poses (`x_up`, `x_world`) and
@@ -44,7 +44,7 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
     // a short unrotated revolute chain with a finite q of the right length: the fixed-size
     // kernel, which checks q itself (cheaper than the general checks); anything else, bad input
     // included, goes on to them
-    if short_chain_crba(model, data, q) {
+    if short_chain_crba(model, data, Some(q)) {
         return Ok(&data.h);
     }
     check_vec("q", q, n)?;
@@ -54,9 +54,10 @@ pub fn crba<'a>(model: &Model, data: &'a mut Data, q: &[Real]) -> Result<&'a DMa
 }
 
 /// [`short_chain`] when the topology and the length of `q` call for it: `true` when it wrote
-/// the poses, composites and H, `false` (nothing written but the poses' stamp) otherwise.
+/// the poses (from `q`; with `None`, it takes the current poses in `data`), composites and H,
+/// `false` (nothing written but the poses' stamp) otherwise.
 #[inline]
-pub(crate) fn short_chain_crba(model: &Model, data: &mut Data, q: &[Real]) -> bool {
+pub(crate) fn short_chain_crba(model: &Model, data: &mut Data, q: Option<&[Real]>) -> bool {
     let (t, n) = (&model.topology, model.nv());
     t.chain && t.unrotated_revolute && (1..=SHORT_CHAIN).contains(&n) && SHORT[n - 1](model, data, q)
 }
@@ -66,7 +67,7 @@ pub(crate) fn short_chain_crba(model: &Model, data: &mut Data, q: &[Real]) -> bo
 pub(crate) const SHORT_CHAIN: usize = 15;
 
 /// One [`short_chain`] instance per length (index N - 1).
-type ShortFn = fn(&Model, &mut Data, &[Real]) -> bool;
+type ShortFn = fn(&Model, &mut Data, Option<&[Real]>) -> bool;
 const SHORT: [ShortFn; SHORT_CHAIN] = [
     short_chain::<1>,
     short_chain::<2>,
@@ -87,9 +88,10 @@ const SHORT: [ShortFn; SHORT_CHAIN] = [
 
 /// CRBA of a chain of N revolute joints (either sense) on placements without rotation, on
 /// fixed-size arrays: the same results as the passes (to rounding), written into `data` (poses,
-/// world composites, H). `false`, and nothing written but the poses' stamp, when `q` has not N
-/// entries or a summed angle is not finite or out of the sine kernel's range: the general path
-/// takes (and reports) it.
+/// world composites, H). The poses come from `q` by the summed angles, or with `None` from
+/// `data` (computed there by the caller, as the CRBA forward dynamics's RNEA does). `false`,
+/// and nothing written but the poses' stamp, when `q` has not N entries or a summed angle is
+/// not finite or out of the sine kernel's range: the general path takes (and reports) it.
 ///
 /// With the axis through the body origin `p`, `S^w = sigma [1, p_y, -p_x]`, so `F = I^c S^w`
 /// is four multiply-adds on the composite (mass, first moment, inertia about the world origin)
@@ -97,12 +99,11 @@ const SHORT: [ShortFn; SHORT_CHAIN] = [
 /// with counterclockwise joints), then rows and columns of clockwise joints negated,
 /// `H = D H+ D` with `D = diag(sigma)`.
 #[inline(never)]
-fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bool {
+fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: Option<&[Real]>) -> bool {
     fn tail<T, const N: usize>(v: &[T]) -> Option<&[T; N]> {
         v.get(1..).and_then(|v| v.first_chunk::<N>())
     }
-    let (Ok(q), Some(x_tree), Some(inertia), Some(arm), Some(sign)) = (
-        <&[Real; N]>::try_from(q),
+    let (Some(x_tree), Some(inertia), Some(arm), Some(sign)) = (
         tail::<_, N>(&model.x_tree),
         tail::<_, N>(&model.inertia),
         tail::<_, N>(&model.armature),
@@ -110,9 +111,19 @@ fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> bo
     ) else {
         return false;
     };
-    let Some(xw) = summed_chain_poses(data, sign, q, x_tree) else {
-        return false;
-    };
+    let mut xw = [Transform::IDENTITY; N];
+    match q.map(<&[Real; N]>::try_from) {
+        Some(Ok(q)) => {
+            if summed_chain_poses(data, sign, q, x_tree, &mut xw).is_none() {
+                return false;
+            }
+        }
+        Some(Err(_)) => return false,
+        None => match tail::<_, N>(&data.x_world) {
+            Some(x) => xw = *x,
+            None => return false,
+        },
+    }
     let (mut f0, mut f1, mut f2) = ([0.0; N], [0.0; N], [0.0; N]);
     let mut icw = [Inertia::ZERO; N];
     let mut acc = Inertia::ZERO;
@@ -460,7 +471,7 @@ mod tests {
             let (mut short, mut passes) = (Data::new(&model), Data::new(&model));
             for t in 0..20 {
                 let q: Vec<Real> = (0..n).map(|k| (1.7 * t as Real + 0.9 * k as Real).sin() * 2.5).collect();
-                assert!(SHORT[n - 1](&model, &mut short, &q), "n {n}: taken");
+                assert!(SHORT[n - 1](&model, &mut short, Some(&q)), "n {n}: taken");
                 poses(&model, &mut passes, &q);
                 crba_unchecked(&model, &mut passes);
                 // the poses and composites within 16 roundings of their scale (the summed
@@ -479,7 +490,7 @@ mod tests {
                     // each quantity against the scale of its own kind (a pose's rotation and
                     // origin, a composite's largest component)
                     let ic_scale = ib.m.max(ib.h[0].abs()).max(ib.h[1].abs()).max(ib.i_o.abs());
-                    let r_scale = |x: &crate::spatial::Transform| 1.0 + x.r[0].abs().max(x.r[1].abs());
+                    let r_scale = |x: &Transform| 1.0 + x.r[0].abs().max(x.r[1].abs());
                     for (a, b, scale) in [
                         (xa.c, xb.c, 1.0),
                         (xa.s, xb.s, 1.0),
@@ -500,6 +511,26 @@ mod tests {
             }
         }
         eprintln!("short-chain CRBA against the tree kernel: H within {worst_h:.1e} of its largest entry");
+    }
+
+    /// The short-chain kernel at poses already in `data` (the CRBA forward dynamics's way): the
+    /// tree kernel's H at the same poses, within 8 roundings of its largest entry.
+    #[test]
+    fn short_chain_at_poses_matches_the_tree_kernel() {
+        for n in 1..=SHORT_CHAIN {
+            let model = revolute_chain(n);
+            let (mut short, mut passes) = (Data::new(&model), Data::new(&model));
+            for t in 0..10 {
+                let q: Vec<Real> = (0..n).map(|k| (0.9 * t as Real - 0.4 * k as Real).cos() * 3.0).collect();
+                poses(&model, &mut short, &q);
+                assert!(SHORT[n - 1](&model, &mut short, None), "n {n}: taken");
+                poses(&model, &mut passes, &q);
+                crba_unchecked(&model, &mut passes);
+                assert_eq!(short.x_world, passes.x_world, "n {n}: the poses are the caller's");
+                let h_max = passes.h.amax();
+                assert!((&short.h - &passes.h).amax() <= 8.0 * Real::EPSILON * h_max, "n {n}: H");
+            }
+        }
     }
 
     /// Bad input to the short-chain kernel is the general path's: a wrong length or a

@@ -85,16 +85,18 @@ pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
 /// The poses of a chain of N revolute joints (senses `sign`) on placements without rotation,
 /// from the summed joint angles: body i's angle is `theta_i = sum of sign_j q_j` up to i, so the
 /// rotations come from one block of sines and cosines and no body waits for its parent's
-/// rotation product. Writes `x_up`, `x_world` (bodies 1..=N) with a new stamp and returns the
-/// world poses; `None` (nothing written but the stamp) when an angle is not finite or out of
-/// the sine kernel's range. The short-chain kernel of CRBA forms its poses here.
+/// rotation product. Writes `x_up`, `x_world` (bodies 1..=N) with a new stamp, and the world
+/// poses into `xw` too (the caller's registers or stack, not a reload from `data`); `None`
+/// (nothing written but the stamp) when an angle is not finite or out of the sine kernel's
+/// range. The short-chain kernel of CRBA forms its poses here.
 #[inline(always)]
 pub(crate) fn summed_chain_poses<const N: usize>(
     data: &mut Data,
     sign: &[Real; N],
     q: &[Real; N],
     x_tree: &[Transform; N],
-) -> Option<[Transform; N]> {
+    xw: &mut [Transform; N],
+) -> Option<()> {
     debug_assert_eq!(data.x_world[0], Transform::IDENTITY, "the base's pose is the world's");
     let _ = data.new_poses();
     let (mut theta, mut a) = ([0.0; N], 0.0);
@@ -104,7 +106,6 @@ pub(crate) fn summed_chain_poses<const N: usize>(
     }
     let (sw, cw) = trig::sin_cos_in_range(&theta)?;
     let x_up = data.x_up.get_mut(1..)?.first_chunk_mut::<N>()?;
-    let mut xw = [Transform::IDENTITY; N];
     let mut prev = Transform::IDENTITY;
     for i in 0..N {
         // the parent's origin added last: each body waits for one addition on its parent
@@ -119,8 +120,8 @@ pub(crate) fn summed_chain_poses<const N: usize>(
         xw[i] = x;
         prev = x;
     }
-    *data.x_world.get_mut(1..)?.first_chunk_mut::<N>()? = xw;
-    Some(xw)
+    *data.x_world.get_mut(1..)?.first_chunk_mut::<N>()? = *xw;
+    Some(())
 }
 
 /// `data.sin_q`, `data.cos_q` for every joint variable, in one vectorised pass.

@@ -287,12 +287,11 @@ pub fn forward_dynamics_crba<'a>(
     check_vec("tau", tau, n)?;
     f_ext.check(n)?;
     // the bias forces with the poses formed in their outward pass, then H from those poses (a
-    // short unrotated revolute chain: by CRBA's fixed-size kernel, faster at those sizes even
-    // with its own poses)
+    // short unrotated revolute chain: by CRBA's fixed-size kernel)
     let mut c = std::mem::take(&mut data.c);
     rnea_passes(model, data, Some(q), Some(qd), None, f_ext, true, c.as_mut_slice());
     data.c = c;
-    if !short_chain_crba(model, data, q) {
+    if !short_chain_crba(model, data, None) {
         crba_unchecked(model, data);
     }
     data.l.copy_from(&data.h);
