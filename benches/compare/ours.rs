@@ -31,8 +31,9 @@
 
 use planar::balance::{BalanceSystem, Workspace, plant_gains};
 use planar::multibody::{
-    Data, ExternalForces, Model, aba, bias_forces, center_of_mass, crba, crba_rows, forward_dynamics_crba,
-    forward_kinematics, ltdl_factor, ltdl_solve, models, rnea, spatial::trig,
+    Data, ExternalForces, Model, RneaDerivatives, aba, bias_forces, center_of_mass, crba, crba_rows,
+    forward_dynamics_crba, forward_kinematics, ltdl_factor, ltdl_solve, models, rnea, rnea_derivatives,
+    spatial::trig,
 };
 use planar_testkit::SplitMix64;
 use std::hint::black_box;
@@ -151,6 +152,18 @@ fn time_all(mechs: &[(String, Model)], only: Option<&str>) {
                 name,
                 measure(|k| {
                     black_box(aba(model, d, &st.q[k], &st.qd[k], &st.tau[k], ExternalForces::None).unwrap());
+                }),
+            );
+        }
+        if want("rnea_deriv") {
+            let mut out = RneaDerivatives::new(model);
+            report(
+                "rnea_deriv",
+                name,
+                measure(|k| {
+                    let f_ext = ExternalForces::None;
+                    rnea_derivatives(model, d, &mut out, &st.q[k], &st.qd[k], &st.qdd[k], f_ext).unwrap();
+                    black_box(out.dtau_dq()[(0, 0)]);
                 }),
             );
         }

@@ -16,6 +16,7 @@
 // every algorithm is instantiated and optimised in this translation unit for this machine.
 
 #include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/rnea-derivatives.hpp>
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
@@ -343,6 +344,12 @@ static void time_all(const std::vector<Mech> & mechs, const std::string & only)
       report("aba", mech.name, measure([&](size_t k) {
                pinocchio::aba(model, data, st.q[k], st.qd[k], st.tau[k]);
                escape(data.ddq[0]);
+             }));
+    if (want("rnea_deriv"))
+      report("rnea_deriv", mech.name, measure([&](size_t k) {
+               // d tau / d q, d tau / d v (and M, which Pinocchio's derivatives also fill)
+               pinocchio::computeRNEADerivatives(model, data, st.q[k], st.qd[k], st.qdd[k]);
+               escape(data.dtau_dq.data()[0]);
              }));
     if (want("fd_chol"))
       report("fd_chol", mech.name, measure([&](size_t k) {

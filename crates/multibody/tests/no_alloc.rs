@@ -1,7 +1,7 @@
 //! A counting global allocator proves that every algorithm allocates nothing after `Data::new`:
 //! kinematics (poses, velocities, accelerations, frames, point Jacobians), centre of mass,
 //! momentum, energies, RNEA (with and without external forces in both conventions), bias and
-//! gravity forces, CRBA and selected rows, ABA, CRBA + LTDL factor + solve, and the simulator's
+//! gravity forces, the derivatives of the RNEA, CRBA and selected rows, ABA, CRBA + LTDL factor + solve, and the simulator's
 //! step with both integrators and both solvers, with the joint limits enforced both without
 //! and with contacts (and the limit stops on their own).
 
@@ -39,6 +39,7 @@ fn algorithms_do_not_allocate() {
         let mut sim_rk4_crba =
             Simulator::new(&model, SimOptions { solver: Solver::Crba, ..SimOptions::default() });
         let mut h_copy = nalgebra::DMatrix::zeros(n, n);
+        let mut derivs = RneaDerivatives::new(&model);
         let mut b = vec![0.0; n];
         let mut qs = q.clone();
         let mut qds = qd.clone();
@@ -69,6 +70,9 @@ fn algorithms_do_not_allocate() {
             bias_forces(&model, &mut data, &q, &qd, ExternalForces::World(&fext)).unwrap();
             rnea(&model, &mut data, &q, &qd, &tau, ExternalForces::None).unwrap();
             gravity_torques(&model, &mut data, &q).unwrap();
+            rnea_derivatives(&model, &mut data, &mut derivs, &q, &qd, &tau, ExternalForces::World(&fext))
+                .unwrap();
+            rnea_derivatives(&model, &mut data, &mut derivs, &q, &qd, &tau, ExternalForces::None).unwrap();
             crba(&model, &mut data, &q).unwrap();
             crba_rows(&model, &mut data, &q, &[0, 1], &mut rows).unwrap();
             let poses = forward_kinematics(&model, &mut data, &q).unwrap();

@@ -3,6 +3,7 @@
 
 pub mod aba;
 pub mod crba;
+pub mod derivatives;
 pub mod energy;
 pub mod kinematics;
 pub mod ltdl;
