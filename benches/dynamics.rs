@@ -1,6 +1,6 @@
 //! Criterion benchmarks of the core engine: forward kinematics, CRBA, RNEA, ABA,
 //! CRBA + LTDL + solve, centre of mass and momentum on revolute chains (N = 3 .. 48), the
-//! sagittal biped and the paper's triple pendulum, and the RNEA's derivatives (`rnea_derivatives`).
+//! sagittal biped and the paper's triple pendulum, and the derivatives of the RNEA and the ABA (`rnea_derivatives`, `aba_derivatives`).
 //! States are cycled from a fixed random set.
 //! `simulator_step`: one RK4 step of the triple pendulum with its joint limits ignored,
 //! enforced without a contact, and enforced with all three joints resting on their stops.
@@ -92,6 +92,21 @@ fn bench(c: &mut Criterion) {
                 k = (k + 1) & 63;
                 let f_ext = ExternalForces::None;
                 black_box(rnea_derivatives(m, &mut d, &mut out, &s.q[k], &s.qd[k], &s.u[k], f_ext).is_ok());
+            })
+        });
+    }
+    g.finish();
+    let mut g = c.benchmark_group("aba_derivatives");
+    g.warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_millis(1000)).sample_size(40);
+    for (label, m) in &all {
+        let s = states(m.nv());
+        let (mut d, mut out) = (Data::new(m), AbaDerivatives::new(m));
+        let mut k = 0usize;
+        g.bench_function(BenchmarkId::from_parameter(label), |b| {
+            b.iter(|| {
+                k = (k + 1) & 63;
+                let f_ext = ExternalForces::None;
+                black_box(aba_derivatives(m, &mut d, &mut out, &s.q[k], &s.qd[k], &s.u[k], f_ext).is_ok());
             })
         });
     }

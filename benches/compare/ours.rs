@@ -31,9 +31,9 @@
 
 use planar::balance::{BalanceSystem, Workspace, plant_gains};
 use planar::multibody::{
-    Data, ExternalForces, Model, RneaDerivatives, aba, bias_forces, center_of_mass, crba, crba_rows,
-    forward_dynamics_crba, forward_kinematics, ltdl_factor, ltdl_solve, models, rnea, rnea_derivatives,
-    spatial::trig,
+    AbaDerivatives, Data, ExternalForces, Model, RneaDerivatives, aba, aba_derivatives, bias_forces,
+    center_of_mass, crba, crba_rows, forward_dynamics_crba, forward_kinematics, ltdl_factor, ltdl_solve,
+    models, rnea, rnea_derivatives, spatial::trig,
 };
 use planar_testkit::SplitMix64;
 use std::hint::black_box;
@@ -164,6 +164,18 @@ fn time_all(mechs: &[(String, Model)], only: Option<&str>) {
                     let f_ext = ExternalForces::None;
                     rnea_derivatives(model, d, &mut out, &st.q[k], &st.qd[k], &st.qdd[k], f_ext).unwrap();
                     black_box(out.dtau_dq()[(0, 0)]);
+                }),
+            );
+        }
+        if want("aba_deriv") {
+            let mut out = AbaDerivatives::new(model);
+            report(
+                "aba_deriv",
+                name,
+                measure(|k| {
+                    let f_ext = ExternalForces::None;
+                    aba_derivatives(model, d, &mut out, &st.q[k], &st.qd[k], &st.tau[k], f_ext).unwrap();
+                    black_box(out.dqdd_dq()[(0, 0)]);
                 }),
             );
         }

@@ -17,6 +17,7 @@
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/algorithm/rnea-derivatives.hpp>
+#include <pinocchio/algorithm/aba-derivatives.hpp>
 #include <pinocchio/algorithm/center-of-mass.hpp>
 #include <pinocchio/algorithm/cholesky.hpp>
 #include <pinocchio/algorithm/crba.hpp>
@@ -350,6 +351,12 @@ static void time_all(const std::vector<Mech> & mechs, const std::string & only)
                // d tau / d q, d tau / d v (and M, which Pinocchio's derivatives also fill)
                pinocchio::computeRNEADerivatives(model, data, st.q[k], st.qd[k], st.qdd[k]);
                escape(data.dtau_dq.data()[0]);
+             }));
+    if (want("aba_deriv"))
+      report("aba_deriv", mech.name, measure([&](size_t k) {
+               // d qdd / d q, d qdd / d v and M^-1
+               pinocchio::computeABADerivatives(model, data, st.q[k], st.qd[k], st.tau[k]);
+               escape(data.ddq_dq.data()[0]);
              }));
     if (want("fd_chol"))
       report("fd_chol", mech.name, measure([&](size_t k) {

@@ -17,7 +17,7 @@ import statistics
 import sys
 from collections import defaultdict
 
-ALGOS = ["fk", "crba", "rnea", "aba", "fd_chol", "com", "rnea_deriv", "sincos", "sincos_libm"]
+ALGOS = ["fk", "crba", "rnea", "aba", "fd_chol", "com", "rnea_deriv", "aba_deriv", "sincos", "sincos_libm"]
 ALGO_NAMES = {
     "fk": "forward kinematics",
     "crba": "CRBA (full symmetric H)",
@@ -26,6 +26,7 @@ ALGO_NAMES = {
     "fd_chol": "H + Cholesky FD",
     "com": "centre of mass",
     "rnea_deriv": "RNEA derivatives (d tau / d q, d tau / d qd)",
+    "aba_deriv": "ABA derivatives (d qdd / d q, d qd, d tau)",
     "sincos": "floor: n sin_cos (ours: spatial::trig; Pinocchio: libm sincos)",
     "sincos_libm": "floor: n sin_cos (both: the C library's)",
 }
@@ -160,7 +161,7 @@ def table(raw, memory, out_csv):
     # fast state, and the same statistic for both
     print()
     fast_rows = []
-    for algo in ALGOS[:7]:
+    for algo in ALGOS[:8]:
         cells = []
         for m in mechs:
             o, p = med.get(("ours", algo, m)), med.get(("pinocchio", algo, m))

@@ -43,7 +43,7 @@ pub mod urdf;
 pub use actuation::{Actuation, joint_efforts};
 pub use algorithms::aba::aba;
 pub use algorithms::crba::{Composites, crba, crba_rows, crba_rows_at_poses};
-pub use algorithms::derivatives::{RneaDerivatives, rnea_derivatives};
+pub use algorithms::derivatives::{AbaDerivatives, RneaDerivatives, aba_derivatives, rnea_derivatives};
 pub use algorithms::energy::{kinetic_energy, potential_energy, total_energy};
 pub use algorithms::kinematics::{
     body_point_jacobian, body_point_velocity, body_point_world, forward_kinematics, forward_kinematics_acc,

@@ -1,7 +1,7 @@
 //! A counting global allocator proves that every algorithm allocates nothing after `Data::new`:
 //! kinematics (poses, velocities, accelerations, frames, point Jacobians), centre of mass,
 //! momentum, energies, RNEA (with and without external forces in both conventions), bias and
-//! gravity forces, the derivatives of the RNEA, CRBA and selected rows, ABA, CRBA + LTDL factor + solve, and the simulator's
+//! gravity forces, the derivatives of the RNEA and the ABA, CRBA and selected rows, ABA, CRBA + LTDL factor + solve, and the simulator's
 //! step with both integrators and both solvers, with the joint limits enforced both without
 //! and with contacts (and the limit stops on their own).
 
@@ -40,6 +40,7 @@ fn algorithms_do_not_allocate() {
             Simulator::new(&model, SimOptions { solver: Solver::Crba, ..SimOptions::default() });
         let mut h_copy = nalgebra::DMatrix::zeros(n, n);
         let mut derivs = RneaDerivatives::new(&model);
+        let mut aba_derivs = AbaDerivatives::new(&model);
         let mut b = vec![0.0; n];
         let mut qs = q.clone();
         let mut qds = qd.clone();
@@ -73,6 +74,8 @@ fn algorithms_do_not_allocate() {
             rnea_derivatives(&model, &mut data, &mut derivs, &q, &qd, &tau, ExternalForces::World(&fext))
                 .unwrap();
             rnea_derivatives(&model, &mut data, &mut derivs, &q, &qd, &tau, ExternalForces::None).unwrap();
+            aba_derivatives(&model, &mut data, &mut aba_derivs, &q, &qd, &tau, ExternalForces::World(&fext))
+                .unwrap();
             crba(&model, &mut data, &q).unwrap();
             crba_rows(&model, &mut data, &q, &[0, 1], &mut rows).unwrap();
             let poses = forward_kinematics(&model, &mut data, &q).unwrap();

@@ -15,8 +15,17 @@
 //!    own derivative at j, `d(X^T F_j)/dq_j = X^T (dF_j + S_j x* F_j)`; `d tau_i = S_i . dF_i`.
 //!
 //! Cost: O(n d) for a tree of depth d (each variable touches its subtree and its ancestors).
-//! Allocation-free after [`RneaDerivatives::new`].
+//!
+//! The forward dynamics' derivatives follow by the chain rule through `tau(q, qd, qdd(q, qd,
+//! tau)) = tau`: `d qdd / d q = -H^-1 d tau / d q`, `d qdd / d qd = -H^-1 d tau / d qd`,
+//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd` and H's
+//! tree-sparse LTDL factor ([`aba_derivatives`]; O(n^2 d)).
+//!
+//! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
+use crate::algorithms::aba::aba;
+use crate::algorithms::crba::crba;
+use crate::algorithms::ltdl::{ltdl_factor, ltdl_solve};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
@@ -210,6 +219,100 @@ fn column(
     }
 }
 
+/// The workspace and results of [`aba_derivatives`]: `d qdd / d q`, `d qdd / d qd` and
+/// `d qdd / d tau = H^-1`, each `nv x nv`, with the inverse dynamics' derivatives they come from.
+#[derive(Clone, Debug)]
+pub struct AbaDerivatives {
+    rnea: RneaDerivatives,
+    dqdd_dq: DMatrix<Real>,
+    dqdd_dqd: DMatrix<Real>,
+    dqdd_dtau: DMatrix<Real>,
+    l: DMatrix<Real>,
+    qdd: Vec<Real>,
+}
+
+impl AbaDerivatives {
+    /// The buffers for `model`.
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv();
+        AbaDerivatives {
+            rnea: RneaDerivatives::new(model),
+            dqdd_dq: DMatrix::zeros(n, n),
+            dqdd_dqd: DMatrix::zeros(n, n),
+            dqdd_dtau: DMatrix::zeros(n, n),
+            l: DMatrix::zeros(n, n),
+            qdd: vec![0.0; n],
+        }
+    }
+
+    /// `d qdd / d q` of the last [`aba_derivatives`].
+    pub fn dqdd_dq(&self) -> &DMatrix<Real> {
+        &self.dqdd_dq
+    }
+
+    /// `d qdd / d qd` of the last [`aba_derivatives`].
+    pub fn dqdd_dqd(&self) -> &DMatrix<Real> {
+        &self.dqdd_dqd
+    }
+
+    /// `d qdd / d tau = H^-1` of the last [`aba_derivatives`].
+    pub fn dqdd_dtau(&self) -> &DMatrix<Real> {
+        &self.dqdd_dtau
+    }
+
+    /// The accelerations the derivatives were taken at.
+    pub fn qdd(&self) -> &[Real] {
+        &self.qdd
+    }
+
+    /// The inverse dynamics' derivatives at `(q, qd, qdd)`.
+    pub fn rnea(&self) -> &RneaDerivatives {
+        &self.rnea
+    }
+}
+
+/// `d qdd / d q`, `d qdd / d qd` and `d qdd / d tau` of the forward dynamics at `(q, qd, tau)`
+/// under gravity and `f_ext` into `out` (see the module documentation); `qdd` itself is
+/// `out.qdd()`, and `data` keeps H.
+pub fn aba_derivatives(
+    model: &Model,
+    data: &mut Data,
+    out: &mut AbaDerivatives,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Result<()> {
+    let n = model.nv();
+    check_vec("tau", tau, n)?;
+    if out.qdd.len() != n {
+        return Err(crate::Error::SizeMismatch {
+            what: "AbaDerivatives (made for another model)",
+            expected: n,
+            got: out.qdd.len(),
+        });
+    }
+    let qdd = aba(model, data, q, qd, tau, f_ext)?;
+    out.qdd.copy_from_slice(qdd.as_slice());
+    rnea_derivatives(model, data, &mut out.rnea, q, qd, &out.qdd, f_ext)?;
+    out.l.copy_from(crba(model, data, q)?);
+    ltdl_factor(model, &mut out.l)?;
+    for j in 0..n {
+        for (dst, src) in [(&mut out.dqdd_dq, &out.rnea.dtau_dq), (&mut out.dqdd_dqd, &out.rnea.dtau_dqd)] {
+            let mut col = dst.column_mut(j);
+            for (d, s) in col.iter_mut().zip(src.column(j).iter()) {
+                *d = -s;
+            }
+            ltdl_solve(model, &out.l, col.as_mut_slice())?;
+        }
+        let mut col = out.dqdd_dtau.column_mut(j);
+        col.fill(0.0);
+        col[j] = 1.0;
+        ltdl_solve(model, &out.l, col.as_mut_slice())?;
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -315,5 +418,49 @@ mod tests {
         let h = out.dtau_dq();
         let asym = (h - h.transpose()).amax();
         assert!(asym <= 1e-12 * h.amax(), "the gravity Hessian is symmetric: {asym:.2e}");
+    }
+
+    /// The forward dynamics' derivatives against central differences of the ABA (to 1e-6 of
+    /// each matrix's largest entry: two solves deep) and `d qdd / d tau H = I` to 1e-12.
+    #[test]
+    fn aba_derivatives_match_central_differences() {
+        let models = [models::revolute_chain(5), models::sagittal_biped(), mixed_tree()];
+        for model in &models {
+            let n = model.nv();
+            let (mut data, mut fd) = (Data::new(model), Data::new(model));
+            let mut out = AbaDerivatives::new(model);
+            let wave = |k: usize, s: Real| ((k as Real + 1.0) * s).sin();
+            let q: Vec<Real> = (0..n).map(|k| 1.1 * wave(k, 0.9)).collect();
+            let qd: Vec<Real> = (0..n).map(|k| wave(k, 1.7)).collect();
+            let tau: Vec<Real> = (0..n).map(|k| 2.0 * wave(k, 2.9)).collect();
+            let fe: Vec<Force> =
+                (0..n).map(|k| Force::new(0.2 * wave(k, 0.3), wave(k, 1.3), 0.4 * wave(k, 2.0))).collect();
+            for f_ext in [ExternalForces::None, ExternalForces::World(&fe)] {
+                aba_derivatives(model, &mut data, &mut out, &q, &qd, &tau, f_ext).expect("derivatives");
+                let h = crba(model, &mut fd, &q).expect("crba").clone();
+                let eye = out.dqdd_dtau() * &h;
+                assert!((eye - DMatrix::identity(n, n)).amax() <= 1e-12, "n {n}: H^-1 H");
+                let step = 1e-6;
+                let mut qdd = |q: &[Real], qd: &[Real], tau: &[Real]| {
+                    aba(model, &mut fd, q, qd, tau, f_ext).expect("aba").clone()
+                };
+                for (which, got) in
+                    [(0, out.dqdd_dq().clone()), (1, out.dqdd_dqd().clone()), (2, out.dqdd_dtau().clone())]
+                {
+                    let mut want = DMatrix::zeros(n, n);
+                    for j in 0..n {
+                        let mut args = [q.clone(), qd.clone(), tau.clone()];
+                        args[which][j] += step;
+                        let plus = qdd(&args[0], &args[1], &args[2]);
+                        args[which][j] -= 2.0 * step;
+                        let minus = qdd(&args[0], &args[1], &args[2]);
+                        want.set_column(j, &((plus - minus) / (2.0 * step)));
+                    }
+                    let scale = want.amax().max(1.0);
+                    let err = (&got - &want).amax();
+                    assert!(err <= 1e-6 * scale, "n {n}, variable {which}: {err:.2e} of {scale:.2e}");
+                }
+            }
+        }
     }
 }
