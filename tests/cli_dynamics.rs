@@ -162,6 +162,11 @@ fn json_keys_are_exactly_the_documented_ones() {
     assert_eq!(keys(&[]), with(&[]));
     assert_eq!(keys(&["--qdd", "1,0,0"]), with(&["qdd", "tau"]));
     assert_eq!(keys(&["--tau", "1,0,0"]), with(&["qdd", "tau"]));
+    assert_eq!(keys(&["--qdd", "1,0,0", "--derivatives"]), with(&["qdd", "tau", "drnea_dq", "drnea_dqd"]));
+    assert_eq!(
+        keys(&["--tau", "1,0,0", "--derivatives"]),
+        with(&["qdd", "tau", "daba_dq", "daba_dqd", "daba_dtau"])
+    );
     // shapes: H n x n rows, com [x, y], every vector n long, qd zeros by default
     let v = json(&["dynamics", &file, "--q", "0.1,0.2,0.3", "--json"]);
     assert_eq!(v["H"].as_array().unwrap().len(), 3);
@@ -209,4 +214,53 @@ fn non_finite_results_are_errors() {
         run(&["dynamics", &file, "--q", "0.1,0,0", "--qd", "1,2,3", "--tau", "1,0,0", "--json"]);
     assert_eq!(code, 0);
     assert!(!out.contains("null"), "{out}");
+}
+
+/// `--derivatives`: the inverse and forward dynamics' derivatives against central differences
+/// of the library's RNEA and ABA (step 1e-6) on the triple pendulum's URDF; without `--qdd` or
+/// `--tau` it is a clear error (exit 2).
+#[test]
+fn derivatives_against_central_differences() {
+    let file = data("triple_pendulum_neg_y.urdf");
+    let (q, qd, u) = ([0.3, -0.5, 0.8], [0.2, 1.0, -0.4], [0.5, -0.1, 0.05]);
+    let m = models::triple_pendulum();
+    let mut d = Data::new(&m);
+    let args = ["dynamics", &file, "--q", "0.3,-0.5,0.8", "--qd", "0.2,1,-0.4"];
+    let inv = json(&[&args[..], &["--qdd", "0.5,-0.1,0.05", "--derivatives", "--json"]].concat());
+    let fwd = json(&[&args[..], &["--tau", "0.5,-0.1,0.05", "--derivatives", "--json"]].concat());
+    let h = 1e-6;
+    // (key, output, variable): the output at a perturbed input
+    for (key, doc) in
+        [("drnea_dq", &inv), ("drnea_dqd", &inv), ("daba_dq", &fwd), ("daba_dqd", &fwd), ("daba_dtau", &fwd)]
+    {
+        let rows = doc[key].as_array().unwrap_or_else(|| panic!("{key} missing"));
+        for j in 0..3 {
+            let mut at = |sign: f64| {
+                let (mut q, mut qd, mut u) = (q, qd, u);
+                let x = match key {
+                    "drnea_dq" | "daba_dq" => &mut q,
+                    "drnea_dqd" | "daba_dqd" => &mut qd,
+                    _ => &mut u,
+                };
+                x[j] += sign * h;
+                if key.starts_with("drnea") {
+                    rnea(&m, &mut d, &q, &qd, &u, ExternalForces::None).unwrap().clone()
+                } else {
+                    aba(&m, &mut d, &q, &qd, &u, ExternalForces::None).unwrap().clone()
+                }
+            };
+            let want = (at(1.0) - at(-1.0)) / (2.0 * h);
+            for i in 0..3 {
+                let got = vec(&rows[i])[j];
+                assert!(
+                    (got - want[i]).abs() <= 1e-7 * (1.0 + want[i].abs()),
+                    "{key}[{i}][{j}]: {got} against {}",
+                    want[i]
+                );
+            }
+        }
+    }
+    let (code, _out, err) = run(&[&args[..], &["--derivatives"]].concat());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--derivatives: give --qdd"), "{err}");
 }

@@ -1,11 +1,11 @@
-//! `planar dynamics ROBOT.urdf --q V [--qd V] [--qdd V | --tau V]`: dynamics quantities of a
-//! URDF robot reduced to its plane, at one state.
+//! `planar dynamics ROBOT.urdf --q V [--qd V] [--qdd V | --tau V] [--derivatives]`: dynamics
+//! quantities of a URDF robot reduced to its plane, at one state.
 
 use super::inspect::{ModelArgs, emit, load};
 use planar::multibody::loops;
 use planar::multibody::{
-    Data, ExternalForces, Model, aba, bias_forces, center_of_mass, crba, gravity_torques, kinetic_energy,
-    potential_energy, rnea,
+    AbaDerivatives, Data, ExternalForces, Model, RneaDerivatives, aba, aba_derivatives, bias_forces,
+    center_of_mass, crba, gravity_torques, kinetic_energy, potential_energy, rnea, rnea_derivatives,
 };
 use serde_json::{Value, json};
 
@@ -38,6 +38,11 @@ pub struct Args {
     /// How to reduce the URDF.
     #[command(flatten)]
     pub model: ModelArgs,
+    /// Also print the partial derivatives (row-major, row i the output i, column j the variable
+    /// j): with `--qdd`, `drnea_dq` and `drnea_dqd` of tau; with `--tau`, `daba_dq`, `daba_dqd`
+    /// and `daba_dtau` of qdd. For a model without loop joints.
+    #[arg(long)]
+    pub derivatives: bool,
     /// Print one JSON object instead of text.
     #[arg(long)]
     pub json: bool,
@@ -209,12 +214,55 @@ pub fn run(args: Args) -> super::CliResult {
         out["tau"] = json!(tau);
         out["qdd"] = json!(a.as_slice());
     }
+    if args.derivatives {
+        derivatives(&model, &mut data, &mut out, (&q, &qd), qdd.as_deref(), tau.as_deref()).map_err(named)?;
+    }
     if args.json {
         let s = serde_json::to_string_pretty(&out).map_err(|e| e.to_string())?;
         emit(&format!("{s}\n"))
     } else {
         emit(&text(&out))
     }
+}
+
+/// The derivatives of `--derivatives` into `out`, each matrix checked finite.
+fn derivatives(
+    model: &Model,
+    data: &mut Data,
+    out: &mut Value,
+    (q, qd): (&[f64], &[f64]),
+    qdd: Option<&[f64]>,
+    tau: Option<&[f64]>,
+) -> Result<(), String> {
+    if model.has_loops() {
+        return Err("--derivatives: not available for a model with loop joints".into());
+    }
+    if qdd.is_none() && tau.is_none() {
+        return Err("--derivatives: give --qdd (inverse dynamics) or --tau (forward dynamics)".into());
+    }
+    let mut put = |key: &str, what: &str, m: &nalgebra::DMatrix<f64>| -> Result<(), String> {
+        for (j, col) in m.column_iter().enumerate() {
+            let what = format!("column `{}` of {what}", model.joint_names_in_order()[j]);
+            check_finite(&what, col.as_slice(), model)?;
+        }
+        out[key] = json!(matrix_rows(m));
+        Ok(())
+    };
+    let none = ExternalForces::None;
+    if let Some(qdd) = qdd {
+        let mut d = RneaDerivatives::new(model);
+        rnea_derivatives(model, data, &mut d, q, qd, qdd, none).map_err(|e| e.to_string())?;
+        put("drnea_dq", "d tau / d q", d.dtau_dq())?;
+        put("drnea_dqd", "d tau / d qd", d.dtau_dqd())?;
+    }
+    if let Some(tau) = tau {
+        let mut d = AbaDerivatives::new(model);
+        aba_derivatives(model, data, &mut d, q, qd, tau, none).map_err(|e| e.to_string())?;
+        put("daba_dq", "d qdd / d q", d.dqdd_dq())?;
+        put("daba_dqd", "d qdd / d qd", d.dqdd_dqd())?;
+        put("daba_dtau", "d qdd / d tau", d.dqdd_dtau())?;
+    }
+    Ok(())
 }
 
 fn text(v: &Value) -> String {
@@ -243,10 +291,12 @@ fn text(v: &Value) -> String {
             let _ = writeln!(s, "{key}: [{}]", vec(&v[key]));
         }
     }
-    let _ = writeln!(s, "H:");
-    if let Some(rows) = v["H"].as_array() {
-        for r in rows {
-            let _ = writeln!(s, "  [{}]", vec(r));
+    for key in ["H", "drnea_dq", "drnea_dqd", "daba_dq", "daba_dqd", "daba_dtau"] {
+        if let Some(rows) = v[key].as_array() {
+            let _ = writeln!(s, "{key}:");
+            for r in rows {
+                let _ = writeln!(s, "  [{}]", vec(r));
+            }
         }
     }
     let _ = writeln!(s, "mass: {:.6} kg; com: [{}]", v["mass"].as_f64().unwrap_or(0.0), vec(&v["com"]));
