@@ -5,12 +5,14 @@
 //! builds the triple pendulum, the 6-link revolute-z chain and the sagittal biped in Pinocchio
 //! exactly as `planar_multibody::models` does (every joint axis along z, the mechanism in the
 //! x-y plane, gravity (0, -9.81, 0)) and stores, at q = 0 and at three random states, Pinocchio's
-//! H (symmetrised CRBA), C (nonLinearEffects), tau = RNEA(q, qd, qdd), qdd = ABA(q, qd, tau_in)
-//! and the centre of mass. The JSON is committed, so this test needs Rust alone; to regenerate
+//! H (symmetrised CRBA), C (nonLinearEffects), tau = RNEA(q, qd, qdd), qdd = ABA(q, qd, tau_in),
+//! the centre of mass, and the derivatives (computeRNEADerivatives at (q, qd, qdd),
+//! computeABADerivatives at (q, qd, tau_in)). The JSON is committed, so this test needs Rust alone; to regenerate
 //! it see `benches/compare/README.md`.
 
 use planar::multibody::{
-    Data, ExternalForces, Model, aba, bias_forces, center_of_mass, crba, forward_dynamics_crba, models, rnea,
+    AbaDerivatives, Data, ExternalForces, Model, RneaDerivatives, aba, aba_derivatives, bias_forces,
+    center_of_mass, crba, forward_dynamics_crba, models, rnea, rnea_derivatives,
 };
 use serde::Deserialize;
 
@@ -34,6 +36,11 @@ struct Case {
     rnea_tau: Vec<f64>,
     aba_qdd: Vec<f64>,
     com: Vec<f64>,
+    drnea_dq: Vec<Vec<f64>>,
+    drnea_dqd: Vec<Vec<f64>>,
+    daba_dq: Vec<Vec<f64>>,
+    daba_dqd: Vec<Vec<f64>>,
+    daba_dtau: Vec<Vec<f64>>,
 }
 
 /// Relative tolerance: both libraries round differently, nothing more.
@@ -143,4 +150,36 @@ fn centre_of_mass_matches_pinocchio() {
         let ours = center_of_mass(&m, &mut d, &c.q).unwrap();
         assert_close("centre of mass", c, k, &ours, &c.com);
     }
+}
+
+/// Row-major entries of `m`, as the reference file stores them.
+fn rows(m: &nalgebra::DMatrix<f64>) -> Vec<f64> {
+    (0..m.nrows()).flat_map(|r| (0..m.ncols()).map(move |c| m[(r, c)])).collect()
+}
+
+/// The derivatives to 1e-11 of each matrix's scale (the ABA's are two solves deep).
+#[test]
+fn derivatives_match_pinocchio() {
+    let mut worst: f64 = 0.0;
+    for (k, c) in load().cases.iter().enumerate() {
+        let m = model(&c.mechanism);
+        let mut d = Data::new(&m);
+        let mut inv = RneaDerivatives::new(&m);
+        rnea_derivatives(&m, &mut d, &mut inv, &c.q, &c.qd, &c.qdd, ExternalForces::None).unwrap();
+        let mut fwd = AbaDerivatives::new(&m);
+        aba_derivatives(&m, &mut d, &mut fwd, &c.q, &c.qd, &c.tau_in, ExternalForces::None).unwrap();
+        for (what, ours, reference) in [
+            ("d tau / d q", inv.dtau_dq(), &c.drnea_dq),
+            ("d tau / d qd", inv.dtau_dqd(), &c.drnea_dqd),
+            ("d qdd / d q", fwd.dqdd_dq(), &c.daba_dq),
+            ("d qdd / d qd", fwd.dqdd_dqd(), &c.daba_dqd),
+            ("d qdd / d tau", fwd.dqdd_dtau(), &c.daba_dtau),
+        ] {
+            let reference: Vec<f64> = reference.concat();
+            let e = rel_err(&rows(ours), &reference);
+            worst = worst.max(e);
+            assert!(e <= 1e-11, "{what} of {} (case {k}) differs from Pinocchio by {e:.2e}", c.mechanism);
+        }
+    }
+    eprintln!("derivatives against Pinocchio: worst relative difference {worst:.1e}");
 }

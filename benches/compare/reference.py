@@ -9,7 +9,9 @@ biped exactly as `planar_multibody::models` does (every joint axis along z, the 
 x-y plane, gravity (0, -9.81, 0)) and stores, at a few fixed states, Pinocchio's
 
     H (crba, symmetrised), C (nonLinearEffects), tau = rnea(q, qd, qdd),
-    qdd = aba(q, qd, tau_in), com = centerOfMass(q) (x, y)
+    qdd = aba(q, qd, tau_in), com = centerOfMass(q) (x, y),
+    d tau / d q, d tau / d qd (computeRNEADerivatives at q, qd, qdd) and
+    d qdd / d q, d qdd / d qd, d qdd / d tau (computeABADerivatives at q, qd, tau_in)
 
 together with the states themselves. tests/pinocchio_reference.rs loads the JSON and checks our
 values against them; the JSON is committed, so the test suite needs Rust alone.
@@ -107,6 +109,11 @@ def case(name, model, q, qd, qdd, tau_in):
     tau = pin.rnea(model, data, q, qd, qdd).copy()
     aba_qdd = pin.aba(model, data, q, qd, tau_in).copy()
     com = pin.centerOfMass(model, data, q).copy()
+    pin.computeRNEADerivatives(model, data, q, qd, qdd)
+    drnea_dq, drnea_dqd = data.dtau_dq.copy(), data.dtau_dv.copy()
+    pin.computeABADerivatives(model, data, q, qd, tau_in)
+    daba_dq, daba_dqd = data.ddq_dq.copy(), data.ddq_dv.copy()
+    minv = np.triu(data.Minv) + np.triu(data.Minv, 1).T
     # consistency of Pinocchio with itself: H qdd + C = tau
     assert np.allclose(h @ qdd + c, tau, atol=1e-10)
     return {
@@ -120,6 +127,11 @@ def case(name, model, q, qd, qdd, tau_in):
         "rnea_tau": tau.tolist(),
         "aba_qdd": aba_qdd.tolist(),
         "com": com[:2].tolist(),
+        "drnea_dq": drnea_dq.tolist(),
+        "drnea_dqd": drnea_dqd.tolist(),
+        "daba_dq": daba_dq.tolist(),
+        "daba_dqd": daba_dqd.tolist(),
+        "daba_dtau": minv.tolist(),
     }
 
 
@@ -140,7 +152,8 @@ def main():
         "generator": "benches/compare/reference.py",
         "pinocchio_version": pin.__version__,
         "description": "Pinocchio's H (symmetrised crba), C (nonLinearEffects), rnea tau, aba qdd "
-        "(from tau_in) and centre of mass (x, y) for models::triple_pendulum, "
+        "(from tau_in), centre of mass (x, y), the RNEA's derivatives at (q, qd, qdd) and the "
+        "ABA's at (q, qd, tau_in) for models::triple_pendulum, "
         "models::revolute_chain(6) and models::sagittal_biped built in Pinocchio with z axes "
         "and gravity (0, -9.81, 0).",
         "cases": cases,
