@@ -81,32 +81,32 @@ fn bench(c: &mut Criterion) {
     group!("center_of_mass", |m, d, s, k| center_of_mass(m, &mut d, &s.q[k]).ok());
     group!("momentum", |m, d, s, k| momentum(m, &mut d, &s.q[k], &s.qd[k]).ok());
     // the derivatives keep their own workspace beside Data
-    let mut g = c.benchmark_group("rnea_derivatives");
+    with_workspace(c, "rnea_derivatives", &all, RneaDerivatives::new, |m, d, w, s, k| {
+        rnea_derivatives(m, d, w, &s.q[k], &s.qd[k], &s.u[k], ExternalForces::None).is_ok()
+    });
+    with_workspace(c, "aba_derivatives", &all, AbaDerivatives::new, |m, d, w, s, k| {
+        aba_derivatives(m, d, w, &s.q[k], &s.qd[k], &s.u[k], ExternalForces::None).is_ok()
+    });
+}
+
+/// A group of one algorithm that writes into a workspace `W` of its own beside `Data`.
+fn with_workspace<W>(
+    c: &mut Criterion,
+    name: &str,
+    all: &[(String, Model)],
+    new: fn(&Model) -> W,
+    f: fn(&Model, &mut Data, &mut W, &States, usize) -> bool,
+) {
+    let mut g = c.benchmark_group(name);
     g.warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_millis(1000)).sample_size(40);
-    for (label, m) in &all {
+    for (label, m) in all {
         let s = states(m.nv());
-        let (mut d, mut out) = (Data::new(m), RneaDerivatives::new(m));
+        let (mut d, mut w) = (Data::new(m), new(m));
         let mut k = 0usize;
         g.bench_function(BenchmarkId::from_parameter(label), |b| {
             b.iter(|| {
                 k = (k + 1) & 63;
-                let f_ext = ExternalForces::None;
-                black_box(rnea_derivatives(m, &mut d, &mut out, &s.q[k], &s.qd[k], &s.u[k], f_ext).is_ok());
-            })
-        });
-    }
-    g.finish();
-    let mut g = c.benchmark_group("aba_derivatives");
-    g.warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_millis(1000)).sample_size(40);
-    for (label, m) in &all {
-        let s = states(m.nv());
-        let (mut d, mut out) = (Data::new(m), AbaDerivatives::new(m));
-        let mut k = 0usize;
-        g.bench_function(BenchmarkId::from_parameter(label), |b| {
-            b.iter(|| {
-                k = (k + 1) & 63;
-                let f_ext = ExternalForces::None;
-                black_box(aba_derivatives(m, &mut d, &mut out, &s.q[k], &s.qd[k], &s.u[k], f_ext).is_ok());
+                black_box(f(m, &mut d, &mut w, &s, k));
             })
         });
     }
