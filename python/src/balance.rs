@@ -1,0 +1,132 @@
+//! `planar.BalanceSystem`: the balance plugin's plant model of a robot on one point of support,
+//! and its gains at a state as a dict.
+
+use crate::arrays::{rows, vector};
+use crate::errors::{PlanarError, to_py};
+use crate::model::PyModel;
+use planar_balance::gains::{PlantGains, TimeConstant, Workspace, plant_gains};
+use planar_balance::{BalanceSystem, Error, Mapping};
+use planar_multibody::nalgebra::DMatrix;
+use pyo3::create_exception;
+use pyo3::prelude::*;
+use pyo3::types::{PyComplex, PyDict};
+
+create_exception!(
+    planar,
+    BalanceError,
+    PlanarError,
+    "A robot that cannot balance as asked: its support, mapping or state."
+);
+
+/// Adds the class and its exception to the module.
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("BalanceError", m.py().get_type::<BalanceError>())?;
+    m.add_class::<PyBalanceSystem>()
+}
+
+/// The Python exception of a balance error: the engine's errors keep their classes.
+fn balance_err(e: Error) -> PyErr {
+    match e {
+        Error::Model(e) => to_py(e),
+        other => BalanceError::new_err(other.to_string()),
+    }
+}
+
+/// A robot balancing on its passive support joint (a revolute joint on the fixed base, an
+/// ancestor of every body), with the fictitious joint 0 of the paper's eq. 7 and the mapping G
+/// of eq. 43 (n_a x n_a, n_a the number of joints besides the support; by default the identity:
+/// y2 is the first actuated joint).
+#[pyclass(module = "planar", name = "BalanceSystem")]
+pub(crate) struct PyBalanceSystem {
+    system: BalanceSystem,
+    workspace: Workspace,
+}
+
+#[pymethods]
+impl PyBalanceSystem {
+    #[new]
+    #[pyo3(signature = (model, support = "q1", G = None))]
+    #[allow(non_snake_case)]
+    fn new(model: &Bound<'_, PyModel>, support: &str, G: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let model = &*model.get().inner;
+        let system = match G {
+            None => BalanceSystem::with_identity(model, support),
+            Some(g) => {
+                let n_a = model.nq().saturating_sub(1);
+                let (_, values) = rows(g, "G", Some(n_a), n_a)?;
+                let g = DMatrix::from_row_slice(n_a, n_a, values.slice());
+                Mapping::new(g).and_then(|m| BalanceSystem::new(model, support, m))
+            }
+        }
+        .map_err(balance_err)?;
+        let workspace = Workspace::new(&system);
+        Ok(PyBalanceSystem { system, workspace })
+    }
+
+    /// The support joint's name.
+    #[getter]
+    fn support(&self) -> String {
+        self.system.support_joint().to_string()
+    }
+
+    /// Number of actuated joints n_a.
+    #[getter]
+    fn n_actuated(&self) -> usize {
+        self.system.n_actuated()
+    }
+
+    /// The plant gains at the state (q, qd) of the model (support joint first), as a dict: Y1,
+    /// Y2, Y3 (eqs. 11, 39), D, E (eqs. 12, 40), Tc (eqs. 16-19: a float, an imaginary complex
+    /// number for a stable equilibrium, inf at the boundary), Gv and Gv_joints (eq. 23), L, Ldot,
+    /// Lddot (eqs. 5, 2, 8), p0, H01, H11, H02, H12, H03, H13, mass, support, com (relative to
+    /// the support), com_vel, Y1dot, Y3_y3dot, y, yd and the warnings low_velocity_gain, low_y1.
+    fn gains<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let n = self.system.nv();
+        let (q, qd) = (vector(q, "q", n)?, vector(qd, "qd", n)?);
+        let g = plant_gains(&self.system, &mut self.workspace, q.slice(), qd.slice()).map_err(balance_err)?;
+        gains_dict(py, g)
+    }
+}
+
+/// The gains as a dict of floats, lists and booleans.
+fn gains_dict<'py>(py: Python<'py>, g: &PlantGains) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("Y1", g.y1)?;
+    d.set_item("Y2", g.y2)?;
+    d.set_item("Y3", g.y3.clone())?;
+    d.set_item("D", g.d)?;
+    d.set_item("E", g.e.clone())?;
+    match g.tc {
+        TimeConstant::Real(t) => d.set_item("Tc", t)?,
+        TimeConstant::Imaginary(t) => d.set_item("Tc", PyComplex::from_doubles(py, 0.0, t))?,
+        TimeConstant::Unbounded => d.set_item("Tc", f64::INFINITY)?,
+    }
+    d.set_item("Gv", g.gv)?;
+    d.set_item("Gv_joints", g.gv_joints.clone())?;
+    d.set_item("L", g.l)?;
+    d.set_item("Ldot", g.l_dot)?;
+    d.set_item("Lddot", g.l_ddot)?;
+    d.set_item("p0", g.p0)?;
+    d.set_item("H01", g.h01)?;
+    d.set_item("H11", g.h11)?;
+    d.set_item("H02", g.h02)?;
+    d.set_item("H12", g.h12)?;
+    d.set_item("H03", g.h03.clone())?;
+    d.set_item("H13", g.h13.clone())?;
+    d.set_item("mass", g.mass)?;
+    d.set_item("support", g.support)?;
+    d.set_item("com", g.com)?;
+    d.set_item("com_vel", g.com_vel)?;
+    d.set_item("Y1dot", g.y1_dot)?;
+    d.set_item("Y3_y3dot", g.y3_y3dot)?;
+    d.set_item("y", g.y.clone())?;
+    d.set_item("yd", g.yd.clone())?;
+    d.set_item("low_velocity_gain", g.low_velocity_gain)?;
+    d.set_item("low_y1", g.low_y1)?;
+    Ok(d)
+}
