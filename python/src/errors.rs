@@ -4,10 +4,11 @@
 //! ValueError
 //! └── PlanarError            anything the engine refuses
 //!     ├── ModelError         building a model (names, inertias, massless subtrees, ...)
-//!     │   └── UrdfError      loading a URDF (the file, its syntax, its plane, the options)
+//!     │   └── UrdfError      anything that stops a URDF load (the file, its syntax, its plane, ...)
 //!     ├── InputError         an argument (shape, non-finite entry, data of another model)
 //!     ├── DynamicsError      a singular inertia matrix, a diverged simulation, a limit stop
-//!     └── LoopError          kinematic loops (not closed, redundant, singular, violated)
+//!     ├── LoopError          kinematic loops (not closed, redundant, singular, violated)
+//!     └── BalanceError       the balance plugin's support, mapping or gains (`balance.rs`)
 //! ```
 //!
 //! The message is the engine's own (its `Display`), so Python and Rust users read the same text.
