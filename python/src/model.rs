@@ -223,8 +223,8 @@ impl PyModel {
 impl PyModel {
     /// Loads a URDF file and reduces the robot to its plane.
     ///
-    /// plane: "auto" (detected from the joint axes), "xz", "xy", "yz", or a normal (three
-    /// numbers, URDF world coordinates). lock: None, a dict {joint: value} or a list of joint
+    /// plane: "auto" (detected from the joint axes; None means the same), "xz", "xy", "yz", or
+    /// a normal (three numbers, URDF world coordinates). lock: None, a dict {joint: value} or a list of joint
     /// names (locked at 0); locked joints become fixed. lock_nonplanar: lock every joint that
     /// does not move in the plane at 0 instead of failing. floating: give the root link a planar
     /// floating base (x, y, theta). Raises UrdfError (a ModelError) when the file cannot be
