@@ -18,12 +18,14 @@
 //!
 //! The forward dynamics' derivatives follow by the chain rule through `tau(q, qd, qdd(q, qd,
 //! tau)) = tau`: `d qdd / d q = -H^-1 d tau / d q`, `d qdd / d qd = -H^-1 d tau / d qd`,
-//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the forward dynamics' `qdd`,
-//! H^-1 from H's tree-sparse LTDL factor once, then two products ([`aba_derivatives`]).
+//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd` and H's
+//! tree-sparse LTDL factor ([`aba_derivatives`]; O(n^2 d)).
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
-use crate::algorithms::ltdl::{forward_dynamics_crba, ltdl_solve};
+use crate::algorithms::aba::aba;
+use crate::algorithms::crba::crba;
+use crate::algorithms::ltdl::{ltdl_factor, ltdl_solve};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
@@ -152,8 +154,8 @@ fn column(
     out.axis[j] = s;
     // 2. the subtree below j, parents first: the consecutive range of a depth-first numbering,
     // or the bodies after j whose parent is in the subtree
-    let subtree = model.topology.subtree(j);
-    let (end, contiguous) = (subtree.as_ref().map_or(nb, |r| r.end), subtree.is_some());
+    let end = model.topology.subtree(j).map_or(nb, |r| r.end);
+    let contiguous = model.topology.subtree(j).is_some();
     out.in_subtree[j] = true;
     for k in j + 1..end {
         let p = parent[k];
@@ -225,6 +227,7 @@ pub struct AbaDerivatives {
     dqdd_dq: DMatrix<Real>,
     dqdd_dqd: DMatrix<Real>,
     dqdd_dtau: DMatrix<Real>,
+    l: DMatrix<Real>,
     qdd: Vec<Real>,
 }
 
@@ -237,6 +240,7 @@ impl AbaDerivatives {
             dqdd_dq: DMatrix::zeros(n, n),
             dqdd_dqd: DMatrix::zeros(n, n),
             dqdd_dtau: DMatrix::zeros(n, n),
+            l: DMatrix::zeros(n, n),
             qdd: vec![0.0; n],
         }
     }
@@ -269,7 +273,7 @@ impl AbaDerivatives {
 
 /// `d qdd / d q`, `d qdd / d qd` and `d qdd / d tau` of the forward dynamics at `(q, qd, tau)`
 /// under gravity and `f_ext` into `out` (see the module documentation); `qdd` itself is
-/// `out.qdd()`, and `data` keeps H and its factor.
+/// `out.qdd()`, and `data` keeps H.
 pub fn aba_derivatives(
     model: &Model,
     data: &mut Data,
@@ -288,19 +292,24 @@ pub fn aba_derivatives(
             got: out.qdd.len(),
         });
     }
-    // qdd, H and its factor (in data) with one computation of the poses
-    let qdd = forward_dynamics_crba(model, data, q, qd, tau, f_ext)?;
+    let qdd = aba(model, data, q, qd, tau, f_ext)?;
     out.qdd.copy_from_slice(qdd.as_slice());
+    rnea_derivatives(model, data, &mut out.rnea, q, qd, &out.qdd, f_ext)?;
+    out.l.copy_from(crba(model, data, q)?);
+    ltdl_factor(model, &mut out.l)?;
     for j in 0..n {
+        for (dst, src) in [(&mut out.dqdd_dq, &out.rnea.dtau_dq), (&mut out.dqdd_dqd, &out.rnea.dtau_dqd)] {
+            let mut col = dst.column_mut(j);
+            for (d, s) in col.iter_mut().zip(src.column(j).iter()) {
+                *d = -s;
+            }
+            ltdl_solve(model, &out.l, col.as_mut_slice())?;
+        }
         let mut col = out.dqdd_dtau.column_mut(j);
         col.fill(0.0);
         col[j] = 1.0;
-        ltdl_solve(model, data.l(), col.as_mut_slice())?;
+        ltdl_solve(model, &out.l, col.as_mut_slice())?;
     }
-    rnea_derivatives(model, data, &mut out.rnea, q, qd, &out.qdd, f_ext)?;
-    // the chain rule with H^-1 formed once
-    out.dqdd_dq.gemm(-1.0, &out.dqdd_dtau, &out.rnea.dtau_dq, 0.0);
-    out.dqdd_dqd.gemm(-1.0, &out.dqdd_dtau, &out.rnea.dtau_dqd, 0.0);
     Ok(())
 }
 
@@ -309,7 +318,7 @@ mod tests {
     use super::*;
     use crate::builder::{JointSpec, ModelBuilder};
     use crate::spatial::Inertia;
-    use crate::{aba, crba, models, rnea};
+    use crate::{models, rnea};
 
     /// A tree of every joint kind on rotated placements, in a numbering that is not
     /// depth-first (body 4 hangs on body 1 after body 3 on body 2).
