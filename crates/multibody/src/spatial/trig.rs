@@ -24,7 +24,7 @@
 
 use super::{Real, fma};
 use std::ops::{Add, BitAnd, BitXor, Mul, Neg, Shl, Sub};
-use wide::{f64x4, u64x4};
+use wide::{f64x2, f64x4, u64x2, u64x4};
 
 const FRAC_2_PI: Real = std::f64::consts::FRAC_2_PI;
 // pi/2 = PIO2_1 + PIO2_2 + PIO2_3: the first two with their low 33 bits zero.
@@ -75,8 +75,9 @@ pub fn sin_cos(x: Real) -> (Real, Real) {
 /// `sin[i], cos[i] = sin_cos(x[i])` for every element of `x` (`sin` and `cos` at least as long
 /// as `x`; extra elements are left alone). The kernel runs branch-free over blocks of
 /// [`LANES`] angles, so that it vectorises (with AVX the last block overlapping the one before
-/// when `LANES` does not divide the length; without, and below `LANES` angles, the last few
-/// one by one); then the rare argument outside |x| < 1e5, or a non-finite one, is redone by
+/// when `LANES` does not divide the length, and below `LANES` angles one by one; without, the
+/// last two in one 2-lane block and a third alone); then the rare argument outside |x| < 1e5, or a
+/// non-finite one, is redone by
 /// the library: the results are those of [`sin_cos`], element by element.
 #[inline]
 pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
@@ -100,7 +101,7 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
         // block over the last LANES angles, overlapping the block before (those angles get the
         // same values again): cheaper than two or three scalar kernels, and a zero-padded copy
         // would be a store and a wider reload. Without AVX a block is two 2-lane halves and
-        // the overlap measured slower than the scalar tail (docs/benchmarks.md, "Measured choices")
+        // the overlap measured slower than a 2-lane block (docs/benchmarks.md, "Measured choices")
         if let (Some(xb), Some(sb), Some(cb)) =
             (x.last_chunk::<LANES>(), sin.last_chunk_mut::<LANES>(), cos.last_chunk_mut::<LANES>())
         {
@@ -108,8 +109,24 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
             all_small &= ok;
             (*sb, *cb) = (st, ct);
         }
+    } else if rest > 1 && !cfg!(target_feature = "avx") {
+        // without AVX the first two of the last two or three angles in one register (constant
+        // lengths, so that the copies fold away), a third alone
+        let (xr, sr, cr) = (xs.remainder(), ss.into_remainder(), cs.into_remainder());
+        if let (Some(&[x0, x1]), Some(sp), Some(cp)) =
+            (xr.first_chunk::<2>(), sr.first_chunk_mut::<2>(), cr.first_chunk_mut::<2>())
+        {
+            let (st, ct, ok) = pair_block(&[x0, x1, 0.0, 0.0]);
+            all_small &= ok;
+            *sp = [st[0], st[1]];
+            *cp = [ct[0], ct[1]];
+        }
+        if let (&[_, _, x2], [_, _, s2], [_, _, c2]) = (xr, sr, cr) {
+            (*s2, *c2) = kernel(x2);
+            all_small &= x2.abs() < LIMIT;
+        }
     } else {
-        // fewer than LANES angles, or no AVX: one by one
+        // fewer than LANES angles with AVX, or one: one by one
         for ((&xi, si), ci) in xs.remainder().iter().zip(ss.into_remainder()).zip(cs.into_remainder()) {
             (*si, *ci) = kernel(xi);
             all_small &= xi.abs() < LIMIT;
@@ -129,16 +146,46 @@ pub fn sin_cos_slice(x: &[Real], sin: &mut [Real], cos: &mut [Real]) {
 /// another way (the check is the kernel's own, so it costs nothing more). The angles go in
 /// blocks of [`LANES`], the last padded with zeros: for a caller whose angles are still in
 /// registers (sums it has just formed, say) three angles cost one block, where
-/// [`sin_cos_slice`] takes them one by one.
+/// [`sin_cos_slice`] takes them one by one (without AVX a last one or two angles take one
+/// 2-lane block).
 #[inline(always)]
 pub fn sin_cos_in_range<const N: usize>(x: &[Real; N]) -> Option<([Real; N], [Real; N])> {
     let (mut sin, mut cos) = ([0.0; N], [0.0; N]);
     let mut ok = true;
+    if !cfg!(target_feature = "avx") && N <= 8 {
+        // without AVX, up to 8 angles two at a time (one register each; measured faster there
+        // than 4-lane blocks of two halves), a last three in one padded block; the lengths are
+        // constants, so the copies fold away
+        let pairs = if N % 4 == 3 { N - 3 } else { N };
+        for start in (0..pairs).step_by(2) {
+            let m = 2.min(pairs - start);
+            let mut xt = [0.0; LANES];
+            xt[..m].copy_from_slice(&x[start..start + m]);
+            let (st, ct, in_range) = pair_block(&xt);
+            ok &= in_range;
+            sin[start..start + m].copy_from_slice(&st[..m]);
+            cos[start..start + m].copy_from_slice(&ct[..m]);
+        }
+        if pairs < N {
+            let mut xt = [0.0; LANES];
+            xt[..3].copy_from_slice(&x[pairs..]);
+            let (st, ct, in_range) = vector_block(&xt);
+            ok &= in_range;
+            sin[pairs..].copy_from_slice(&st[..3]);
+            cos[pairs..].copy_from_slice(&ct[..3]);
+        }
+        return ok.then_some((sin, cos));
+    }
     for start in (0..N).step_by(LANES) {
         let m = LANES.min(N - start);
         let mut xt = [0.0; LANES];
         xt[..m].copy_from_slice(&x[start..start + m]);
-        let (st, ct, in_range) = if m == LANES { block(&xt) } else { padded_block(&xt) };
+        let (st, ct, in_range) = match m {
+            LANES => block(&xt),
+            // without AVX a last one or two angles in one register
+            1 | 2 if !cfg!(target_feature = "avx") => pair_block(&xt),
+            _ => vector_block(&xt),
+        };
         ok &= in_range;
         sin[start..start + m].copy_from_slice(&st[..m]);
         cos[start..start + m].copy_from_slice(&ct[..m]);
@@ -147,14 +194,19 @@ pub fn sin_cos_in_range<const N: usize>(x: &[Real; N]) -> Option<([Real; N], [Re
 }
 
 /// Angles per block of [`sin_cos_slice`]: one AVX2 register (with AVX-512 the compiler would
-/// otherwise choose 8 lanes, and every mechanism below 8 joints would run scalar).
+/// otherwise choose 8 lanes, and every mechanism below 8 joints would run scalar); without AVX
+/// two 2-lane halves.
 pub const LANES: usize = 4;
 
-/// One block of the kernel on local arrays (loads before stores, so that it vectorises
-/// without proving that the caller's slices do not overlap); also whether every angle was in
-/// range.
+/// One block of the kernel: with AVX the compiler's loop on local arrays (loads before
+/// stores, so that it vectorises without proving that the caller's slices do not overlap),
+/// without it [`vector_block`] (SSE2 has no 64-bit compare, and the compiler's loop keeps
+/// part of the kernel scalar and spills the rest); also whether every angle was in range.
 #[inline(always)]
 fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
+    if !cfg!(target_feature = "avx") {
+        return vector_block(x);
+    }
     let (mut st, mut ct) = ([0.0; LANES], [0.0; LANES]);
     let mut ok = true;
     for t in 0..LANES {
@@ -164,26 +216,36 @@ fn block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
     (st, ct, ok)
 }
 
-/// [`block`] for a block padded with zeros: [`kernel`] on `wide`'s 4-lane vectors (the same
-/// operations in the same order, so the same results, bit for bit: the test
-/// `array_matches_scalar`), and whether every angle was in range.
+/// [`kernel`] on `wide`'s 4-lane vectors (the same operations in the same order, so the same
+/// results, bit for bit: the test `array_matches_scalar`), and whether every angle was in
+/// range: for a block padded with zeros, and for every block without AVX (where a vector is
+/// two 2-lane halves whose operations interleave).
 ///
-/// Why not [`block`]: for a block whose last lanes are padding the compiler drops the unused
-/// lanes and splits the rest into a 2-lane and a 1-lane copy of the kernel, twice the
+/// Why not [`block`] with AVX: for a block whose last lanes are padding the compiler drops the
+/// unused lanes and splits the rest into a 2-lane and a 1-lane copy of the kernel, twice the
 /// arithmetic of one 4-lane block; on full blocks, which it keeps whole, its own code is the
 /// faster one (both measured in docs/benchmarks.md, "Measured choices").
-/// With AVX a vector is one register; without, two 2-lane halves.
 #[inline(always)]
-fn padded_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
+fn vector_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
     let v = f64x4::from(*x);
     let (sin, cos) = kernel(v);
     (sin.to_array(), cos.to_array(), v.abs().simd_lt(f64x4::splat(LIMIT)).all())
 }
 
+/// [`vector_block`] on the first two angles of the block only, in one 2-lane vector (the
+/// others come back zero): without AVX one register instead of two.
+#[inline(always)]
+fn pair_block(x: &[Real; LANES]) -> ([Real; LANES], [Real; LANES], bool) {
+    let v = f64x2::from([x[0], x[1]]);
+    let (s, c) = kernel(v);
+    let ([s0, s1], [c0, c1]) = (s.to_array(), c.to_array());
+    ([s0, s1, 0.0, 0.0], [c0, c1, 0.0, 0.0], v.abs().simd_lt(f64x2::splat(LIMIT)).all())
+}
+
 /// What [`kernel`] needs of its numbers: one angle (`Real`, also what the compiler vectorises
-/// in [`block`]) or four in a vector (`f64x4`, [`padded_block`]).
+/// in [`block`]) or several in a vector (`f64x4`, [`vector_block`]; `f64x2`).
 trait Lanes: Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self> {
-    /// The bit patterns: `u64`, `u64x4`.
+    /// The bit patterns: `u64`, `u64x4`, `u64x2`.
     type Bits: Copy
         + BitAnd<Output = Self::Bits>
         + BitXor<Output = Self::Bits>
@@ -224,7 +286,7 @@ impl Lanes for Real {
     }
     #[inline(always)]
     fn swap_if_odd(q: u64, s: Self, c: Self) -> (Self, Self) {
-        // a select, which vectorises (the quadrant is unpredictable)
+        // a select, which vectorises with AVX (the quadrant is unpredictable)
         if q & 1 != 0 { (c, s) } else { (s, c) }
     }
     #[inline(always)]
@@ -233,39 +295,46 @@ impl Lanes for Real {
     }
 }
 
-impl Lanes for f64x4 {
-    type Bits = u64x4;
-    #[inline(always)]
-    fn splat(x: Real) -> Self {
-        f64x4::splat(x)
-    }
-    #[inline(always)]
-    fn splat_bits(b: u64) -> u64x4 {
-        u64x4::splat(b)
-    }
-    #[inline(always)]
-    fn mul_add(self, b: Self, c: Self) -> Self {
-        // fused with AVX and FMA, `self * b + c` otherwise, as `fma`
-        f64x4::mul_add(self, b, c)
-    }
-    #[inline(always)]
-    fn to_bits(self) -> u64x4 {
-        f64x4::to_bits(self)
-    }
-    #[inline(always)]
-    fn from_bits(b: u64x4) -> Self {
-        f64x4::from_bits(b)
-    }
-    #[inline(always)]
-    fn swap_if_odd(q: u64x4, s: Self, c: Self) -> (Self, Self) {
-        let odd = f64x4::from_bits(u64x4::ZERO - (q & u64x4::splat(1)));
-        (odd.bitselect(c, s), odd.bitselect(s, c))
-    }
-    #[inline(always)]
-    fn next(q: u64x4) -> u64x4 {
-        q + u64x4::splat(1)
-    }
+/// [`Lanes`] for one of `wide`'s vector types and its bit-pattern type.
+macro_rules! vector_lanes {
+    ($v:ident, $bits:ident) => {
+        impl Lanes for $v {
+            type Bits = $bits;
+            #[inline(always)]
+            fn splat(x: Real) -> Self {
+                $v::splat(x)
+            }
+            #[inline(always)]
+            fn splat_bits(b: u64) -> $bits {
+                $bits::splat(b)
+            }
+            #[inline(always)]
+            fn mul_add(self, b: Self, c: Self) -> Self {
+                // fused with AVX and FMA, `self * b + c` otherwise, as `fma`
+                $v::mul_add(self, b, c)
+            }
+            #[inline(always)]
+            fn to_bits(self) -> $bits {
+                $v::to_bits(self)
+            }
+            #[inline(always)]
+            fn from_bits(b: $bits) -> Self {
+                $v::from_bits(b)
+            }
+            #[inline(always)]
+            fn swap_if_odd(q: $bits, s: Self, c: Self) -> (Self, Self) {
+                let odd = $v::from_bits($bits::ZERO - (q & $bits::splat(1)));
+                (odd.bitselect(c, s), odd.bitselect(s, c))
+            }
+            #[inline(always)]
+            fn next(q: $bits) -> $bits {
+                q + $bits::splat(1)
+            }
+        }
+    };
 }
+vector_lanes!(f64x4, u64x4);
+vector_lanes!(f64x2, u64x2);
 
 /// The branch-free kernel, valid for |x| < [`LIMIT`] (garbage, but no trap, beyond), on one
 /// angle or on a vector of them.
@@ -399,7 +468,11 @@ mod tests {
         check::<3>();
         check::<4>();
         check::<5>();
+        check::<6>();
+        check::<7>();
+        check::<8>();
         check::<9>();
+        check::<11>();
     }
 
     /// The slice version gives exactly the scalar results, including the library fallback
