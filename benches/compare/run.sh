@@ -4,6 +4,8 @@
 #
 #   benches/compare/run.sh            # 31 interleaved rounds (about 45 s of timing)
 #   ROUNDS=51 benches/compare/run.sh
+#   PORTABLE=1 benches/compare/run.sh # both built for baseline x86-64 (no -march=native, no
+#                                     # target-cpu): the like-for-like check of `cargo bench`
 #
 # Environment: VENV (default benches/compare/.venv), BUILD (default benches/compare/build),
 # OUT (default results/compare), PIN_VERSION (default 4.1.0), ROUNDS (default 31),
@@ -19,6 +21,16 @@ OUT="${OUT:-$root/results/compare}"
 PIN_VERSION="${PIN_VERSION:-4.1.0}"
 ROUNDS="${ROUNDS:-31}"
 CXX="${CXX:-g++}"
+PORTABLE="${PORTABLE:-0}"
+if [ "$PORTABLE" = 1 ]; then
+  march=""
+  rustflags=""
+  BUILD="${BUILD%/}-portable"
+  OUT="${OUT%/}-portable"
+else
+  march="-march=native"
+  rustflags="${RUSTFLAGS:--C target-cpu=native}"
+fi
 PYTHON="${PYTHON:-python3}"
 export CARGO_TARGET_DIR="${CARGO_TARGET_DIR:-$root/target}"
 mkdir -p "$BUILD" "$OUT"
@@ -38,12 +50,12 @@ if [ ! -d "$prefix/include/eigen3" ]; then
 fi
 [ -f "$prefix/include/pinocchio/config.hpp" ] || { echo "no Pinocchio headers under $prefix"; exit 1; }
 
-echo "== build the Pinocchio harness (header-only, -O3 -march=native)"
+echo "== build the Pinocchio harness (header-only, -O3 ${march:-baseline})"
 bin_pin="$BUILD/pinocchio_compare"
 if [ ! -x "$bin_pin" ] || [ "$here/pinocchio.cpp" -nt "$bin_pin" ]; then
   # the Boost defines are those of Pinocchio's CMake target pinocchio::pinocchio_headers;
   # -w silences GCC's false -Wstringop-overread inside Eigen's AVX-512 stores
-  nice "$CXX" -std=c++17 -O3 -march=native -DNDEBUG -w \
+  nice "$CXX" -std=c++17 -O3 $march -DNDEBUG -w \
     -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
     -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
     -I"$prefix/include" -I"$prefix/include/eigen3" \
@@ -51,8 +63,8 @@ if [ ! -x "$bin_pin" ] || [ "$here/pinocchio.cpp" -nt "$bin_pin" ]; then
 fi
 "$CXX" --version | head -1
 
-echo "== build ours (cargo bench profile, -C target-cpu=native)"
-export RUSTFLAGS="${RUSTFLAGS:--C target-cpu=native}"
+echo "== build ours (cargo bench profile, ${rustflags:-baseline})"
+export RUSTFLAGS="$rustflags"
 bin_ours="$(nice cargo bench --bench compare --no-run --message-format=json 2>/dev/null |
   "$VENV/bin/python" -c 'import json,sys
 for l in sys.stdin:
