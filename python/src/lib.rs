@@ -10,7 +10,10 @@ use pyo3::prelude::*;
 mod algorithms;
 mod arrays;
 mod balance;
+mod builder;
+mod description;
 mod errors;
+mod loops;
 mod model;
 
 /// The native part of the `planar` package; import `planar` instead.
@@ -22,8 +25,11 @@ fn _planar(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyData>()?;
     algorithms::register(m)?;
     balance::register(m)?;
+    builder::register(m)?;
+    loops::register(m)?;
     let models = PyModule::new(py, "models")?;
     model::register_models(&models)?;
+    loops::register_models(&models)?;
     m.add_submodule(&models)?;
     Ok(())
 }

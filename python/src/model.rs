@@ -34,6 +34,9 @@ enum Recipe {
     RevoluteChain { n: usize },
     /// `models.sagittal_biped()`.
     SagittalBiped,
+    /// A model with no recipe of its own (from `ModelBuilder`, or a ready-made linkage): it
+    /// pickles as its full description (`description.rs`).
+    Built,
 }
 
 /// The load options that `Model.from_urdf` exposes.
@@ -88,11 +91,12 @@ impl Recipe {
                 Ok(models::revolute_chain(*n))
             }
             Recipe::SagittalBiped => Ok(models::sagittal_biped()),
+            Recipe::Built => Err(ModelError::new_err("a built model is made again from its description")),
         }
     }
 
     /// The recipe as plain Python data (a dict), for pickling.
-    fn to_state<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+    fn to_state<'py>(&self, py: Python<'py>, model: &Model) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
         d.set_item("format", STATE_FORMAT)?;
         match self {
@@ -122,6 +126,10 @@ impl Recipe {
                 d.set_item("n", n)?;
             }
             Recipe::SagittalBiped => d.set_item("kind", "sagittal_biped")?,
+            Recipe::Built => {
+                d.set_item("kind", "description")?;
+                crate::description::write(model, &d)?;
+            }
         }
         Ok(d)
     }
@@ -157,6 +165,17 @@ impl Recipe {
             "sagittal_biped" => Recipe::SagittalBiped,
             other => return Err(bad(format!("unknown kind `{other}`"))),
         })
+    }
+}
+
+/// Checks the state's `format` (the description's own reader checks the rest).
+fn check_format(state: &Bound<'_, PyDict>) -> PyResult<()> {
+    match item(state, "format")?.and_then(|f| f.extract::<u32>().ok()) {
+        Some(STATE_FORMAT) => Ok(()),
+        Some(other) => Err(ModelError::new_err(format!(
+            "cannot restore a Model from this state: format {other}, this version reads format {STATE_FORMAT}"
+        ))),
+        None => Err(ModelError::new_err("cannot restore a Model from this state: no integer `format`")),
     }
 }
 
@@ -212,6 +231,12 @@ pub(crate) struct PyModel {
 }
 
 impl PyModel {
+    /// A model made in code (`ModelBuilder.build`, a ready-made linkage); it pickles as its
+    /// description.
+    pub(crate) fn built(model: Model) -> PyModel {
+        PyModel { inner: Arc::new(model), recipe: Recipe::Built }
+    }
+
     /// Makes the model of `recipe`.
     fn make(recipe: Recipe) -> PyResult<PyModel> {
         let model = recipe.build()?;
@@ -342,12 +367,18 @@ impl PyModel {
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, (Bound<'py, PyDict>,))> {
         let py = slf.py();
         let restore = slf.get_type().getattr("_from_state")?;
-        Ok((restore, (slf.get().recipe.to_state(py)?,)))
+        let this = slf.get();
+        Ok((restore, (this.recipe.to_state(py, &this.inner)?,)))
     }
 
     /// Makes a model again from the state of `__reduce__`.
     #[classmethod]
     fn _from_state(_cls: &Bound<'_, PyType>, state: &Bound<'_, PyDict>) -> PyResult<PyModel> {
+        if matches!(item(state, "kind")?, Some(k) if k.extract::<String>().is_ok_and(|k| k == "description"))
+        {
+            check_format(state)?;
+            return Ok(PyModel::built(crate::description::read(state)?));
+        }
         PyModel::make(Recipe::from_state(state)?)
     }
 }

@@ -17,6 +17,12 @@ needs; every error of the engine is a subclass of ``PlanarError``, itself a ``Va
 The ``*_batch`` functions take one state per row, run on all cores without the GIL and give
 what the loop of single calls gives. ``BalanceSystem(model, support, G).gains(q, qd)`` gives
 the plant gains of the balance controller.
+
+Models composed in code: ``ModelBuilder`` with ``JointSpec.revolute``, ``revolute_cw``,
+``prismatic`` and ``fixed`` (``builder.add_body(...).add_body(...).build()``). Kinematic loops
+(loop joints, couplings): ``Loops(model, independent)`` assembles a configuration from a guess,
+projects velocities and gives the constrained forward dynamics (qdd and the constraint forces
+lambda) and the inverse dynamics; ``planar.models`` has the four-bar, slider-crank and five-bar.
 """
 
 from . import models
@@ -26,8 +32,11 @@ from ._planar import (
     Data,
     DynamicsError,
     InputError,
+    JointSpec,
     LoopError,
+    Loops,
     Model,
+    ModelBuilder,
     ModelError,
     PlanarError,
     UrdfError,
@@ -51,8 +60,11 @@ __all__ = [
     "Data",
     "DynamicsError",
     "InputError",
+    "JointSpec",
     "LoopError",
+    "Loops",
     "Model",
+    "ModelBuilder",
     "ModelError",
     "PlanarError",
     "UrdfError",

@@ -2,7 +2,7 @@
 
 import os
 from collections.abc import Mapping, Sequence
-from typing import Any, Union
+from typing import Any, Optional, Union
 
 import numpy as np
 import numpy.typing as npt
@@ -137,3 +137,188 @@ class BalanceSystem:
     def n_actuated(self) -> int: ...
     def gains(self, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
         """The plant gains at (q, qd): Y1, Y2, Y3, D, E, Tc, Gv, Gv_joints, L, ..."""
+
+# ---- composing models in code, and kinematic loops ----
+
+Vec2 = Union[Sequence[float], npt.NDArray[np.float64]]
+
+class JointSpec:
+    """The joint of a new body: type, placement on the parent link, limits and losses."""
+
+    @staticmethod
+    def revolute(
+        name: str,
+        *,
+        at: Vec2 = (0.0, 0.0),
+        theta: float = 0.0,
+        lower: float = ...,
+        upper: float = ...,
+        effort: float = ...,
+        velocity: float = ...,
+        damping: float = 0.0,
+        friction: float = 0.0,
+        armature: float = 0.0,
+    ) -> JointSpec:
+        """A revolute joint (counter-clockwise positive); limits default to infinite."""
+    @staticmethod
+    def revolute_cw(
+        name: str,
+        *,
+        at: Vec2 = (0.0, 0.0),
+        theta: float = 0.0,
+        lower: float = ...,
+        upper: float = ...,
+        effort: float = ...,
+        velocity: float = ...,
+        damping: float = 0.0,
+        friction: float = 0.0,
+        armature: float = 0.0,
+    ) -> JointSpec:
+        """A revolute joint turning clockwise for positive q."""
+    @staticmethod
+    def prismatic(
+        name: str,
+        axis: Vec2,
+        *,
+        at: Vec2 = (0.0, 0.0),
+        theta: float = 0.0,
+        lower: float = ...,
+        upper: float = ...,
+        effort: float = ...,
+        velocity: float = ...,
+        damping: float = 0.0,
+        friction: float = 0.0,
+        armature: float = 0.0,
+    ) -> JointSpec:
+        """A prismatic joint along axis (in the joint frame)."""
+    @staticmethod
+    def fixed(name: str, *, at: Vec2 = (0.0, 0.0), theta: float = 0.0) -> JointSpec:
+        """A weld: the new link joins its parent's body and becomes a frame."""
+    def at(self, x: float, y: float) -> JointSpec:
+        """A copy with the joint frame moved to (x, y), its rotation kept."""
+    def at_pose(self, x: float, y: float, theta: float) -> JointSpec:
+        """A copy with the joint frame at (x, y) rotated by theta."""
+    @property
+    def name(self) -> str: ...
+    @property
+    def kind(self) -> str:
+        """"revolute", "revolute_cw", "prismatic" or "fixed"."""
+    @property
+    def axis(self) -> Optional[list[float]]: ...
+    @property
+    def origin(self) -> tuple[float, float, float]:
+        """(x, y, theta) on the parent link."""
+    @property
+    def lower(self) -> float: ...
+    @property
+    def upper(self) -> float: ...
+    @property
+    def effort(self) -> float: ...
+    @property
+    def velocity(self) -> float: ...
+    @property
+    def damping(self) -> float: ...
+    @property
+    def friction(self) -> float: ...
+    @property
+    def armature(self) -> float: ...
+
+class ModelBuilder:
+    """Composes a planar tree in code; every changing method returns the builder."""
+
+    def __init__(self, gravity: Vec2 = (0.0, -9.81)) -> None: ...
+    @staticmethod
+    def from_model(model: Model) -> ModelBuilder:
+        """A builder holding model, to change it and build it again."""
+    gravity: list[float]
+    def add_body(
+        self, name: str, parent: str, joint: JointSpec, *, mass: float = 0.0, com: Vec2 = (0.0, 0.0), inertia: float = 0.0
+    ) -> ModelBuilder:
+        """Link name on joint to parent; mass, centre of mass and inertia about it, in the link's coordinates."""
+    def add_floating_base(
+        self, name: str, parent: str = "world", *, mass: float = 0.0, com: Vec2 = (0.0, 0.0), inertia: float = 0.0
+    ) -> ModelBuilder:
+        """Joints {name}_x, {name}_y (prismatic) and {name}_theta to body name."""
+    def add_frame(self, name: str, link: str, *, at: Vec2 = (0.0, 0.0), theta: float = 0.0) -> ModelBuilder: ...
+    def add_loop_joint(
+        self,
+        name: str,
+        kind: str,
+        link_a: str,
+        link_b: str,
+        *,
+        at_a: Vec2 = (0.0, 0.0),
+        theta_a: float = 0.0,
+        at_b: Vec2 = (0.0, 0.0),
+        theta_b: float = 0.0,
+        axis: Optional[Vec2] = None,
+    ) -> ModelBuilder:
+        """A "revolute", "prismatic" (with axis) or "weld" loop joint between two links."""
+    def set_loop_joint_actuated(self, name: str, actuated: bool = True, *, effort: float = ...) -> ModelBuilder: ...
+    def add_coupling(self, joint: str, source: str, multiplier: float = 1.0, offset: float = 0.0) -> ModelBuilder:
+        """q[joint] = multiplier * q[source] + offset."""
+    def set_joint_limits(
+        self,
+        joint: str,
+        *,
+        lower: Optional[float] = None,
+        upper: Optional[float] = None,
+        velocity: Optional[float] = None,
+        effort: Optional[float] = None,
+    ) -> ModelBuilder:
+        """Replaces the limits given; those left None stay."""
+    def set_joint_type(self, joint: str, kind: str, axis: Optional[Vec2] = None) -> ModelBuilder: ...
+    def set_inertia(self, body: str, *, mass: float, com: Vec2 = (0.0, 0.0), inertia: float = 0.0) -> ModelBuilder: ...
+    def scale_lengths(self, factor: float) -> ModelBuilder: ...
+    def insert_base_joint(self, body: str, joint: JointSpec) -> ModelBuilder:
+        """A massless body on joint under everything on the base; it becomes q[0]."""
+    def has_link(self, name: str) -> bool: ...
+    def copy(self) -> ModelBuilder: ...
+    def build(self) -> Model:
+        """Validates the tree and returns the Model; raises ModelError."""
+
+class Loops:
+    """The kinematic loops of a model, with their buffers and independent coordinates."""
+
+    def __init__(
+        self,
+        model: Model,
+        independent: Optional[Sequence[str]] = None,
+        *,
+        rank_tol: float = 1e-9,
+        repartition_tol: float = 1e-3,
+        singular_tol: float = 1e-9,
+        allow_redundant: bool = False,
+    ) -> None: ...
+    @property
+    def model(self) -> Model: ...
+    @property
+    def n_constraints(self) -> int: ...
+    @property
+    def row_names(self) -> list[str]: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def independent(self) -> list[str]: ...
+    def residual(self, q: ArrayLike) -> Array:
+        """phi(q), shape (m,)."""
+    def jacobian(self, q: ArrayLike) -> Array:
+        """K(q), shape (m, nq)."""
+    def assemble(self, q: ArrayLike, *, tol: float = 1e-12, max_iterations: int = 100) -> Array:
+        """A consistent q from a guess, the independent coordinates held; raises LoopError."""
+    def project_positions(self, q: ArrayLike, *, tol: float = 1e-12, max_iterations: int = 100) -> Array:
+        """The nearest consistent q (every coordinate moves)."""
+    def assemble_velocities(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """qd = G qd_y: the independent rates held."""
+    def project_velocities(self, q: ArrayLike, qd: ArrayLike) -> Array:
+        """The orthogonal projection of qd onto K qd = 0."""
+    def projection(self, q: ArrayLike, qd: ArrayLike) -> tuple[Array, Array]:
+        """(G, g): qd = G yd, qdd = G ydd + g."""
+    def forward_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, tau: ArrayLike, tau_loop: Optional[ArrayLike] = None, *, method: str = "projection"
+    ) -> tuple[Array, Array]:
+        """(qdd, lambda) with H qdd + C = tau + K^T lambda; method "projection" or "kkt"."""
+    def inverse_dynamics(
+        self, q: ArrayLike, qd: ArrayLike, ydd: ArrayLike, actuated: Sequence[str], actuated_loops: Sequence[str] = ()
+    ) -> dict[str, Any]:
+        """The motor efforts for ydd: {"u", "qdd", "lambda", "rank", "residual", "feasible"}."""
