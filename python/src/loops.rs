@@ -19,6 +19,12 @@ use planar_multibody::{LoopJointType, Model};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
+/// Two arrays returned together: (G, g) of the projection.
+type MatrixAndVector<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>);
+
+/// Two vectors returned together: (qdd, lambda) of the forward dynamics.
+type TwoVectors<'py> = (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>);
+
 /// Adds the class to the module.
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyLoops>()
@@ -269,7 +275,7 @@ impl PyLoops {
         py: Python<'py>,
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
-    ) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<MatrixAndVector<'py>> {
         let model = self.engine(py);
         let m = &*model.get().inner;
         let (q, qd) = (vector(q, "q", m.nq())?, vector(qd, "qd", m.nq())?);
@@ -292,7 +298,7 @@ impl PyLoops {
         tau: &Bound<'py, PyAny>,
         tau_loop: Option<&Bound<'py, PyAny>>,
         method: &str,
-    ) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+    ) -> PyResult<TwoVectors<'py>> {
         let model = self.engine(py);
         let m = &*model.get().inner;
         let n = m.nq();
