@@ -20,8 +20,8 @@ RNEA at random states, then measures
    per core (the time includes sending the states to the workers and the results back, not the
    pool's start).
 
-It prints markdown tables: per-call cells are "ours / Pinocchio's (ratio)", a ratio below 1
-meaning that ours is faster.
+It prints one markdown table: per-call cells are "ours / Pinocchio's (ratio)", a ratio below 1
+meaning that ours is faster; batch cells are "ours / loop / pool" with our speed-ups.
 """
 
 import argparse
@@ -199,8 +199,10 @@ def main():
           f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC; Python {platform.python_version()}, "
           f"numpy {np.__version__}, pinocchio {pin.__version__}; {args.repeat} rounds, medians\n")
 
-    rows = []
-    for label, ours, make_pin in mechanisms():
+    print(f"| ours / Pinocchio's per call (ratio); ABA of {args.states} states in states/s | ABA | CRBA | RNEA "
+          f"| `aba_batch` ({cores} threads) / loop over `pinocchio.aba` / pool of {cores} Pinocchio processes |")
+    print("|---|---:|---:|---:|---:|")
+    for n_key, (label, ours, make_pin) in zip([0] + CHAINS, mechanisms()):
         pm = make_pin()
         check_agreement(label, ours, pm, rng)
         data, pd = ours.data(), pm.createData()
@@ -215,19 +217,10 @@ def main():
                 pin_args = [(pm, pd, s[0], s[1], s[2]) for s in states]
             t_ours, t_pin = per_call_pair((getattr(planar, name), ours_args), (getattr(pin, name), pin_args), args.repeat)
             cells.append(f"{time_text(t_ours)} / {time_text(t_pin)} (**{t_ours / t_pin:.2f}**)")
-        rows.append(f"| {label} | " + " | ".join(cells) + " |")
-    print("| per call | ABA | CRBA | RNEA |\n|---|---:|---:|---:|")
-    print("\n".join(rows))
-
-    print(f"\n| ABA, {args.states} states | `aba_batch` ({cores} threads) | loop over `pinocchio.aba` "
-          f"| pool of {cores} Pinocchio processes | batch / loop | batch / pool |\n|---|---:|---:|---:|---:|---:|")
-    for label, ours, n_key in [("triple pendulum", planar.models.triple_pendulum(), 0),
-                               ("chain N=12", planar.models.revolute_chain(12), 12),
-                               ("chain N=48", planar.models.revolute_chain(48), 48)]:
-        pm = pin_triple_pendulum() if n_key == 0 else pin_revolute_chain(n_key)
         r_ours, r_loop, r_pool = batch_rates(label, ours, pm, n_key, args.states, args.repeat, rng, cores)
-        print(f"| {label} | {rate_text(r_ours)} | {rate_text(r_loop)} | {rate_text(r_pool)} "
-              f"| **{r_ours / r_loop:.1f}x** | **{r_ours / r_pool:.1f}x** |")
+        cells.append(f"{rate_text(r_ours)} / {rate_text(r_loop)} / {rate_text(r_pool)} "
+                     f"(**{r_ours / r_loop:.1f}x**, **{r_ours / r_pool:.1f}x**)")
+        print(f"| {label} | " + " | ".join(cells) + " |", flush=True)
 
 
 if __name__ == "__main__":
