@@ -3,7 +3,8 @@
 //! A `Model` keeps the recipe it was made from (the URDF text and the load options, or the name
 //! and arguments of a ready-made model) beside the engine's model: the engine has no
 //! serialisation, so pickling stores the recipe and unpickling makes the model again from it,
-//! which gives the same model (loading is deterministic).
+//! which gives the same model (loading is deterministic). A model made in code (`ModelBuilder`,
+//! the ready-made linkages) has no such recipe and pickles as its full description instead.
 
 use crate::errors::{ModelError, UrdfError, building, to_py};
 use planar_multibody::urdf::{self, LoadOptions, PlaneChoice};
