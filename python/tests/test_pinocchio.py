@@ -8,7 +8,10 @@ import pytest
 import planar
 from conftest import DATA
 
-pin = pytest.importorskip("pinocchio", reason="pinocchio (PyPI package `pin`) is not installed")
+try:
+    import pinocchio as pin
+except ImportError as e:  # not installed, or installed but broken
+    pytest.skip(f"pinocchio (PyPI package `pin`) is not importable: {e}", allow_module_level=True)
 
 ROBOTS = DATA / "robots"
 # each URDF with the options that make it planar; the loop mechanisms' files give their trees
