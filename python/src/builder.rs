@@ -515,7 +515,7 @@ impl PyModelBuilder {
         Ok(slf)
     }
 
-    /// Whether a link (moving or welded) or frame-link of this name exists.
+    /// Whether a link of this name exists: a body, a welded link or, after `from_model`, a frame.
     fn has_link(&self, name: &str) -> bool {
         self.inner.has_link(name)
     }

@@ -75,7 +75,7 @@ pub(crate) struct PyLoops {
 }
 
 impl PyLoops {
-    /// The engine's model.
+    /// The model these loops belong to.
     fn engine<'a>(&self, py: Python<'a>) -> Bound<'a, PyModel> {
         self.model.bind(py).clone()
     }
