@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import planar
+from conftest import DATA
 from planar import JointSpec, ModelBuilder
 
 G = 9.81
@@ -320,3 +321,26 @@ def test_wrong_argument_types_are_type_errors():
         ModelBuilder().add_body("a", "world", "revolute", mass=1.0)
     with pytest.raises((TypeError, ValueError), match="com"):
         ModelBuilder().add_body("a", "world", JointSpec.revolute("ja"), mass=1.0, com=(1.0, 2.0, 3.0))
+
+
+URDF_ROBOTS = {
+    "fixed_inertials": ("fixed_inertials.urdf", {}),
+    "gripper (a mimic coupling)": ("gripper.urdf", {}),
+    "four_bar (a loop joint)": ("four_bar.urdf", {}),
+    "mesh_shapes (seven frames)": ("mesh_shapes.urdf", {}),
+    "solo": ("robots/solo/solo.urdf", {}),
+    "bolt, floating": ("robots/bolt/bolt.urdf", {"lock_nonplanar": True, "floating": True}),
+}
+
+
+@pytest.mark.parametrize("name", URDF_ROBOTS)
+def test_urdf_robots_through_the_builder_and_pickle_are_the_same_model(name, rng):
+    path, options = URDF_ROBOTS[name]
+    robot = planar.Model.from_urdf(DATA / path, **options)
+    rebuilt = ModelBuilder.from_model(robot).build()
+    again = pickle.loads(pickle.dumps(rebuilt))
+    same_model(robot, rebuilt, rng)
+    same_model(robot, again, rng)
+    assert rebuilt.__reduce__()[1][0] == again.__reduce__()[1][0]
+    q = rng.normal(size=robot.nq)
+    np.testing.assert_array_equal(planar.Loops(again).residual(q), planar.Loops(robot).residual(q))
