@@ -1,15 +1,18 @@
 //! `planar.BalanceSystem`: the balance plugin's plant model of a robot on one point of support,
-//! and its gains at a state as a dict.
+//! and its gains at a state as a dict. It keeps its `Model` so that it pickles as
+//! `(model, support, G)` and the model as its own recipe.
 
 use crate::arrays::{rows, vector};
 use crate::errors::{PlanarError, to_py};
 use crate::model::PyModel;
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2};
 use planar_balance::gains::{PlantGains, TimeConstant, Workspace, plant_gains};
 use planar_balance::{BalanceSystem, Error, Mapping};
 use planar_multibody::nalgebra::DMatrix;
 use pyo3::create_exception;
 use pyo3::prelude::*;
-use pyo3::types::{PyComplex, PyDict};
+use pyo3::types::{PyComplex, PyDict, PyTuple};
 
 create_exception!(
     planar,
@@ -25,7 +28,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
 }
 
 /// The Python exception of a balance error: the engine's errors keep their classes.
-fn balance_err(e: Error) -> PyErr {
+pub(crate) fn balance_err(e: Error) -> PyErr {
     match e {
         Error::Model(e) => to_py(e),
         other => BalanceError::new_err(other.to_string()),
@@ -38,8 +41,23 @@ fn balance_err(e: Error) -> PyErr {
 /// y2 is the first actuated joint).
 #[pyclass(module = "planar", name = "BalanceSystem")]
 pub(crate) struct PyBalanceSystem {
-    system: BalanceSystem,
+    pub(crate) system: BalanceSystem,
     workspace: Workspace,
+    /// The model it was made from, for pickling and for the controllers made from it.
+    pub(crate) model: Py<PyModel>,
+}
+
+impl PyBalanceSystem {
+    /// Wraps an engine system made from `model` (a controller's copy of its system).
+    pub(crate) fn wrap(system: BalanceSystem, model: Py<PyModel>) -> Self {
+        let workspace = Workspace::new(&system);
+        PyBalanceSystem { system, workspace, model }
+    }
+}
+
+/// G as a 2-D array.
+pub(crate) fn mapping_array<'py>(py: Python<'py>, g: &DMatrix<f64>) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((g.nrows(), g.ncols()), |(i, j)| g[(i, j)]).into_pyarray(py)
 }
 
 #[pymethods]
@@ -48,6 +66,7 @@ impl PyBalanceSystem {
     #[pyo3(signature = (model, support = "q1", G = None))]
     #[allow(non_snake_case)]
     fn new(model: &Bound<'_, PyModel>, support: &str, G: Option<&Bound<'_, PyAny>>) -> PyResult<Self> {
+        let handle = model.clone().unbind();
         let model = &*model.get().inner;
         let system = match G {
             None => BalanceSystem::with_identity(model, support),
@@ -59,8 +78,20 @@ impl PyBalanceSystem {
             }
         }
         .map_err(balance_err)?;
-        let workspace = Workspace::new(&system);
-        Ok(PyBalanceSystem { system, workspace })
+        Ok(PyBalanceSystem::wrap(system, handle))
+    }
+
+    /// The model.
+    #[getter]
+    fn model(&self, py: Python<'_>) -> Py<PyModel> {
+        self.model.clone_ref(py)
+    }
+
+    /// The mapping G of eq. 43, (n_a, n_a).
+    #[getter]
+    #[allow(non_snake_case)]
+    fn G<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        mapping_array(py, self.system.mapping().g())
     }
 
     /// The support joint's name.
@@ -91,10 +122,26 @@ impl PyBalanceSystem {
         let g = plant_gains(&self.system, &mut self.workspace, q.slice(), qd.slice()).map_err(balance_err)?;
         gains_dict(py, g)
     }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "BalanceSystem(support={:?}, n_actuated={})",
+            self.system.support_joint(),
+            self.system.n_actuated()
+        )
+    }
+
+    /// Pickling: `(BalanceSystem, (model, support, G))`; the model pickles as its recipe.
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyTuple>)> {
+        let py = slf.py();
+        let this = slf.borrow();
+        let args = (this.model.clone_ref(py), this.system.support_joint(), this.G(py));
+        Ok((slf.get_type().into_any(), args.into_pyobject(py)?))
+    }
 }
 
 /// The gains as a dict of floats, lists and booleans.
-fn gains_dict<'py>(py: Python<'py>, g: &PlantGains) -> PyResult<Bound<'py, PyDict>> {
+pub(crate) fn gains_dict<'py>(py: Python<'py>, g: &PlantGains) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("Y1", g.y1)?;
     d.set_item("Y2", g.y2)?;

@@ -10,8 +10,10 @@ use pyo3::prelude::*;
 mod algorithms;
 mod arrays;
 mod balance;
+mod controller;
 mod errors;
 mod model;
+mod scenario;
 
 /// The native part of the `planar` package; import `planar` instead.
 #[pymodule]
@@ -22,6 +24,8 @@ fn _planar(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyData>()?;
     algorithms::register(m)?;
     balance::register(m)?;
+    controller::register(m)?;
+    scenario::register(m)?;
     let models = PyModule::new(py, "models")?;
     model::register_models(&models)?;
     m.add_submodule(&models)?;
