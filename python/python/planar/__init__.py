@@ -17,6 +17,13 @@ needs; every error of the engine is a subclass of ``PlanarError``, itself a ``Va
 The ``*_batch`` functions take one state per row, run on all cores without the GIL and give
 what the loop of single calls gives. ``BalanceSystem(model, support, G).gains(q, qd)`` gives
 the plant gains of the balance controller.
+
+The balance controller: ``Controller(system, p=7.0, ...)`` with the settings as keywords, and
+``controller.step(t, q, qd, Reference(y2, y3))`` gives the torques and what the controller
+computed as a dict. ``run_scenario(path_or_toml)`` runs a balance experiment described in TOML
+(``scenarios/*.toml``) and returns its summary and its trace as numpy arrays (or a pandas
+DataFrame). Models, balance systems, controllers, references and scenario results pickle, so
+they go to process pools and Ray tasks.
 """
 
 from . import models
@@ -45,6 +52,10 @@ from ._planar import (
     rnea_batch,
 )
 
+# the balance controller and scenarios
+from ._planar import Controller, Reference, ScenarioError
+from .scenario import ScenarioResult, run_scenario
+
 __all__ = [
     "BalanceError",
     "BalanceSystem",
@@ -69,4 +80,10 @@ __all__ = [
     "potential_energy",
     "rnea",
     "rnea_batch",
+    # the balance controller and scenarios
+    "Controller",
+    "Reference",
+    "ScenarioError",
+    "ScenarioResult",
+    "run_scenario",
 ]

@@ -137,3 +137,99 @@ class BalanceSystem:
     def n_actuated(self) -> int: ...
     def gains(self, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
         """The plant gains at (q, qd): Y1, Y2, Y3, D, E, Tc, Gv, Gv_joints, L, ..."""
+    @property
+    def model(self) -> Model:
+        """The model the system was made from."""
+    @property
+    def G(self) -> Array:
+        """The mapping G of eq. 43, (n_a, n_a)."""
+    def __reduce__(self) -> tuple[Any, tuple[Model, str, Array]]: ...
+
+# the balance controller and scenarios
+
+class ScenarioError(PlanarError):
+    """A scenario that cannot be read: its file, its TOML (the message has the line) or a value."""
+
+class Reference:
+    """The commanded motion in y coordinates (y = G^-1 q_a)."""
+
+    def __init__(self, y2: Union[float, ArrayLike, None] = None, y3: Union[ArrayLike, None] = None) -> None:
+        """y2: a position held still, or [pos, vel, acc, jerk]; y3: positions held still, shape
+        (n_a - 1,), or [pos, vel, acc] rows, shape (n_a - 1, 3). Raises InputError."""
+    @staticmethod
+    def hold(y: ArrayLike) -> Reference:
+        """Hold the positions y = [y2, y3...] still."""
+    @staticmethod
+    def zero(n_a: int) -> Reference:
+        """Hold everything at zero, for n_a actuated joints."""
+    @property
+    def y2(self) -> Array:
+        """[pos, vel, acc, jerk] of y2, shape (4,)."""
+    @property
+    def y3(self) -> Array:
+        """[pos, vel, acc] per y3 coordinate, shape (n_a - 1, 3)."""
+    def __reduce__(self) -> tuple[Any, tuple[Any, ...]]: ...
+
+class Controller:
+    """The balance controller of eqs. 26, 30-33, 41-43 around a copy of a BalanceSystem."""
+
+    def __init__(
+        self,
+        system: BalanceSystem,
+        *,
+        p: Union[float, None] = None,
+        poles: Union[Sequence[complex], None] = None,
+        polynomial: Union[ArrayLike, None] = None,
+        feedforward: str = "paper",
+        y1dot: str = "exact",
+        y3_poles: Union[ArrayLike, None] = None,
+        y3_filter: Union[ArrayLike, None] = None,
+        friction: Union[float, None] = None,
+    ) -> None:
+        """p: four poles at -p (7.0 when none of p, poles, polynomial is given); poles: four
+        roots; polynomial: [a3, a2, a1, a0]; feedforward: "none" | "ramp" | "parabola" |
+        "paper"; y1dot: "exact" | "neglect"; y3_poles: (a, b), default (14.0, 14.0);
+        y3_filter: None or (time constant, sample period); friction: None or the coefficient
+        for the slip warning. Raises BalanceError (a setting's value) or InputError."""
+    def step(
+        self, t: float, q: ArrayLike, qd: ArrayLike, reference: Union[Reference, None] = None
+    ) -> dict[str, Any]:
+        """One control step; reference None holds the current y. Returns tau, qdd, u, ydd, tau0,
+        Lddd, Lc, y3_signal, gains, polynomial, ground_reaction, diagnostics, warnings."""
+    @property
+    def plant_gains(self) -> dict[str, Any]:
+        """The plant gains of the last step."""
+    def set_mapping(self, G: ArrayLike) -> None:
+        """Redefines y2 and y3 by a new G while running."""
+    @property
+    def G(self) -> Array:
+        """The mapping G in use."""
+    @property
+    def system(self) -> BalanceSystem:
+        """A copy of the controller's balance system, with its current G."""
+    @property
+    def p(self) -> Union[float, None]: ...
+    @property
+    def poles(self) -> Union[list[complex], None]: ...
+    @property
+    def polynomial(self) -> Array:
+        """[a3, a2, a1, a0] of the closed-loop polynomial (eq. 28)."""
+    @property
+    def feedforward(self) -> str: ...
+    @property
+    def y1dot(self) -> str: ...
+    @property
+    def y3_poles(self) -> tuple[float, float]: ...
+    @property
+    def y3_filter(self) -> Union[tuple[float, float], None]: ...
+    @property
+    def friction(self) -> Union[float, None]: ...
+    @property
+    def settings(self) -> dict[str, Any]:
+        """The keyword arguments that make this controller again."""
+    def __reduce__(self) -> tuple[Any, tuple[BalanceSystem, dict[str, Any]]]: ...
+    @classmethod
+    def _from_state(cls, system: BalanceSystem, settings: dict[str, Any]) -> Controller: ...
+
+def _run_scenario_file(path: str, trace: bool = True) -> tuple[str, str, list[str], Array]: ...
+def _run_scenario_text(text: str, trace: bool = True) -> tuple[str, str, list[str], Array]: ...
