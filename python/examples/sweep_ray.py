@@ -33,6 +33,7 @@ COLUMNS = [
     "mass_scale",
     "outcome",
     "fall_time",
+    "fall_reason",
     "tc_min",
     "tc_max",
     "peak_torque",
@@ -66,7 +67,9 @@ def row(p: float, scale: float, summary: dict) -> dict:
         "p": p,
         "mass_scale": scale,
         "outcome": summary["outcome"],
-        "fall_time": summary.get("fall_time"),  # None (an empty cell) without a fall
+        # None (an empty cell) without a fall
+        "fall_time": summary.get("fall_time"),
+        "fall_reason": summary.get("fall_reason"),
         "tc_min": summary["tc_min"],
         "tc_max": summary["tc_max"],
         "peak_torque": summary["peak_torque"],
