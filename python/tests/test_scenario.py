@@ -187,3 +187,22 @@ def test_pandas(monkeypatch):
     monkeypatch.setitem(sys.modules, "pandas", None)  # as if pandas were not installed
     with pytest.raises(ImportError, match="needs pandas, which is not installed: pip install pandas"):
         r.to_pandas()
+
+
+def test_ctrl_c_stops_a_run_that_released_the_gil():
+    """A thread raises Ctrl-C a moment after the start: it can only run if the run released
+    the GIL, and the run must then stop with KeyboardInterrupt long before its end."""
+    import _thread
+    import threading
+    import time
+
+    text = shortened(SECTION5.read_text(), 1000.0)  # a million steps: minutes of work
+    timer = threading.Timer(0.3, _thread.interrupt_main)
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            planar.run_scenario(text, trace=False)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - start < 10.0
