@@ -24,6 +24,9 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyReference>()
 }
 
+/// The most actuated joints a `Reference.zero` is made for (a model's joints are fewer).
+const MAX_ACTUATED: usize = 1_000_000;
+
 /// The feed-forward choices by their Python names.
 const FEEDFORWARD: [(&str, FeedForward); 4] = [
     ("none", FeedForward::None),
@@ -452,8 +455,10 @@ impl PyReference {
     /// Hold everything at zero, for n_a actuated joints.
     #[staticmethod]
     fn zero(n_a: usize) -> PyResult<Self> {
-        if n_a == 0 {
-            return Err(input("n_a: a balance system has at least one actuated joint".to_string()));
+        if n_a == 0 || n_a > MAX_ACTUATED {
+            return Err(input(format!(
+                "n_a: a balance system has 1 to {MAX_ACTUATED} actuated joints, got {n_a}"
+            )));
         }
         Ok(PyReference { inner: Reference::zero(n_a) })
     }

@@ -63,8 +63,8 @@ fn _run_scenario_text<'py>(py: Python<'py>, text: &str, trace: bool) -> PyResult
 
 /// Steps 2-4.
 fn run<'py>(py: Python<'py>, scenario: Scenario, trace: bool) -> PyResult<RunOutput<'py>> {
-    let store = if trace { TraceStore::Full } else { TraceStore::None };
-    let mut e = Experiment::with_store(scenario.spec.clone(), store).map_err(balance_err)?;
+    // set up without a trace first: the cap is checked before the trace's memory is reserved
+    let mut e = Experiment::with_store(scenario.spec.clone(), TraceStore::None).map_err(balance_err)?;
     if trace {
         let rows = e.steps() / scenario.spec.record_every.max(1) + 2;
         let mb = (rows * e.names().len() * 8) as f64 / 1e6;
@@ -77,6 +77,7 @@ fn run<'py>(py: Python<'py>, scenario: Scenario, trace: bool) -> PyResult<RunOut
                 e.names().len()
             )));
         }
+        e = Experiment::with_store(scenario.spec.clone(), TraceStore::Full).map_err(balance_err)?;
     }
     let record = py.detach(move || {
         let mut k = 0usize;

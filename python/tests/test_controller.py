@@ -200,5 +200,7 @@ def test_bad_references():
         planar.Reference(y2=math.nan)
     with pytest.raises(planar.InputError, match=r"^y: expected shape \(n_a,\)"):
         planar.Reference.hold([])
-    with pytest.raises(planar.InputError, match="at least one actuated joint"):
+    with pytest.raises(planar.InputError, match="n_a: a balance system has 1 to 1000000 actuated joints, got 0"):
         planar.Reference.zero(0)
+    with pytest.raises(planar.InputError, match="got 10000000000"):
+        planar.Reference.zero(10**10)
