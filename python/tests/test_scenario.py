@@ -206,3 +206,13 @@ def test_ctrl_c_stops_a_run_that_released_the_gil():
     finally:
         timer.cancel()
     assert time.monotonic() - start < 10.0
+
+
+def test_runs_in_threads_equal_runs_in_turn():
+    from concurrent.futures import ThreadPoolExecutor
+
+    texts = [shortened(SECTION5.read_text(), 0.8).replace("p = 7.0", f"p = {p}") for p in (5.0, 7.0, 9.0)]
+    in_turn = [planar.run_scenario(t).summary_json for t in texts]
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        in_threads = list(pool.map(lambda t: planar.run_scenario(t).summary_json, texts))
+    assert in_threads == in_turn and len(set(in_turn)) == 3
