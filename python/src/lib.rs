@@ -12,9 +12,11 @@ mod arrays;
 mod balance;
 mod builder;
 mod description;
+mod controller;
 mod errors;
 mod loops;
 mod model;
+mod scenario;
 
 /// The native part of the `planar` package; import `planar` instead.
 #[pymodule]
@@ -27,6 +29,8 @@ fn _planar(m: &Bound<'_, PyModule>) -> PyResult<()> {
     balance::register(m)?;
     builder::register(m)?;
     loops::register(m)?;
+    controller::register(m)?;
+    scenario::register(m)?;
     let models = PyModule::new(py, "models")?;
     model::register_models(&models)?;
     loops::register_models(&models)?;

@@ -23,6 +23,13 @@ Models composed in code: ``ModelBuilder`` with ``JointSpec.revolute``, ``revolut
 (loop joints, couplings): ``Loops(model, independent)`` assembles a configuration from a guess,
 projects velocities and gives the constrained forward dynamics (qdd and the constraint forces
 lambda) and the inverse dynamics; ``planar.models`` has the four-bar, slider-crank and five-bar.
+
+The balance controller: ``Controller(system, p=7.0, ...)`` with the settings as keywords, and
+``controller.step(t, q, qd, Reference(y2, y3))`` gives the torques and what the controller
+computed as a dict. ``run_scenario(path_or_toml)`` runs a balance experiment described in TOML
+(``scenarios/*.toml``) and returns its summary and its trace as numpy arrays (or a pandas
+DataFrame). Models, balance systems, controllers, references and scenario results pickle, so
+they go to process pools and Ray tasks.
 """
 
 from . import models
@@ -54,6 +61,10 @@ from ._planar import (
     rnea_batch,
 )
 
+# the balance controller and scenarios
+from ._planar import Controller, Reference, ScenarioError
+from .scenario import ScenarioResult, run_scenario
+
 __all__ = [
     "BalanceError",
     "BalanceSystem",
@@ -81,4 +92,10 @@ __all__ = [
     "potential_energy",
     "rnea",
     "rnea_batch",
+    # the balance controller and scenarios
+    "Controller",
+    "Reference",
+    "ScenarioError",
+    "ScenarioResult",
+    "run_scenario",
 ]
