@@ -6,8 +6,9 @@ use crate::arrays::{rows, vector};
 use crate::errors::{PlanarError, to_py};
 use crate::model::PyModel;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2};
 use planar_balance::gains::{PlantGains, TimeConstant, Workspace, plant_gains};
+use planar_balance::experiment::balance_support_angle;
 use planar_balance::{BalanceSystem, Error, Mapping};
 use planar_multibody::nalgebra::DMatrix;
 use pyo3::create_exception;
@@ -121,6 +122,15 @@ impl PyBalanceSystem {
         let (q, qd) = (vector(q, "q", n)?, vector(qd, "qd", n)?);
         let g = plant_gains(&self.system, &mut self.workspace, q.slice(), qd.slice()).map_err(balance_err)?;
         gains_dict(py, g)
+    }
+
+    /// A copy of `q` whose support angle puts the centre of mass straight above the support
+    /// point, the other joints as given (a balanced pose at rest: L = 0); raises BalanceError
+    /// where the centre of mass is at the support point.
+    fn balanced<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let mut q = vector(q, "q", self.system.nv())?.slice().to_vec();
+        balance_support_angle(self.system.model(), self.system.support_joint(), &mut q).map_err(balance_err)?;
+        Ok(q.into_pyarray(py))
     }
 
     fn __repr__(&self) -> String {

@@ -8,7 +8,7 @@
 
 use crate::errors::{ModelError, UrdfError, building, to_py};
 use planar_multibody::urdf::{self, LoadOptions, PlaneChoice};
-use planar_multibody::{Data, Model, models};
+use planar_multibody::{Data, Model, models, reroot};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList, PyTuple, PyType};
 use std::path::PathBuf;
@@ -352,6 +352,16 @@ impl PyModel {
     /// The index in q of a named joint; raises ModelError for an unknown name.
     fn joint_index(&self, name: &str) -> PyResult<usize> {
         self.inner.joint_index(name).map_err(to_py)
+    }
+
+    /// The same robot standing on the link `stance` (a body or a welded link): a new model on a
+    /// passive revolute support joint ("support", first in q) at `contact`, a point in the
+    /// link's planar coordinates; a floating base's joints are dropped. The balance plugin's
+    /// way to put a legged robot on a point foot (the scenarios' `robot.stance`).
+    #[pyo3(signature = (stance, contact = (0.0, 0.0)))]
+    fn reroot(&self, stance: &str, contact: (f64, f64)) -> PyResult<PyModel> {
+        let r = reroot::reroot(&self.inner, stance, [contact.0, contact.1], &Default::default()).map_err(to_py)?;
+        Ok(PyModel::built(r.model))
     }
 
     /// A new Data: every buffer the algorithms write for this model, allocated once.

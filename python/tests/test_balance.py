@@ -2,11 +2,13 @@
 definitions (eqs. 11, 12, 16, 17, 23) evaluated from the masses and lengths."""
 
 import math
+import pickle
 
 import numpy as np
 import pytest
 
 import planar
+from conftest import DATA
 
 G = 9.81
 MASSES = np.array([0.7, 0.5, 0.3])
@@ -65,3 +67,46 @@ def test_mapping_and_errors():
     with pytest.raises(planar.InputError, match=r"^qd: expected shape \(3,\)"):
         direct.gains(np.zeros(3), np.zeros(2))
     assert issubclass(planar.BalanceError, planar.PlanarError)
+
+
+def test_balanced_puts_the_centre_of_mass_over_the_support(rng):
+    model = planar.models.triple_pendulum()
+    system = planar.BalanceSystem(model)
+    data = model.data()
+    for _ in range(5):
+        q = rng.uniform(-0.8, 0.8, size=3)
+        qb = system.balanced(q)
+        c0, c1 = planar.center_of_mass(model, data, q), planar.center_of_mass(model, data, qb)
+        # the support joint turns the whole pendulum about the support point: the other joints
+        # stay, the centre of mass keeps its distance and ends straight above
+        np.testing.assert_array_equal(qb[1:], q[1:])
+        assert c1[0] == pytest.approx(0.0, abs=1e-12)
+        assert c1[1] == pytest.approx(math.hypot(*c0), rel=1e-12)
+        assert system.gains(qb, np.zeros(3))["L"] == 0.0
+    with pytest.raises(planar.InputError, match=r"^q: expected shape \(3,\)"):
+        system.balanced(np.zeros(2))
+
+
+def test_reroot_bolt_on_a_point_foot():
+    bolt = planar.Model.from_urdf(
+        str(DATA / "robots" / "bolt" / "bolt.urdf"), lock_nonplanar=True, floating=True
+    )
+    robot = bolt.reroot("FR_FOOT")
+    assert robot.joint_names == ["support", "FR_KFE", "FR_HFE", "FL_HFE", "FL_KFE"]
+    assert robot.total_mass == pytest.approx(bolt.total_mass, rel=1e-14)
+    # standing straight on the foot's origin: the support point is the world origin, and the
+    # foot's own pose is the support joint's
+    q = np.array([0.0, 0.3, 0.3, 0.6, -1.2])
+    data = robot.data()
+    poses = planar.forward_kinematics(robot, data, q)
+    np.testing.assert_allclose(poses[1], [0.0, 0.0, 0.0], atol=1e-15)
+    # a rerooted model pickles (as its description): the same poses, H to rounding, and a
+    # second round trip changes nothing
+    again = pickle.loads(pickle.dumps(robot))
+    np.testing.assert_array_equal(planar.forward_kinematics(again, again.data(), q), poses)
+    h = planar.crba(again, again.data(), q)
+    np.testing.assert_allclose(h, planar.crba(robot, data, q), rtol=1e-14, atol=1e-16)
+    twice = pickle.loads(pickle.dumps(again))
+    np.testing.assert_array_equal(planar.crba(twice, twice.data(), q), h)
+    with pytest.raises(planar.ModelError, match="FR_TOE"):
+        bolt.reroot("FR_TOE")

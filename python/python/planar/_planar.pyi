@@ -84,6 +84,9 @@ class Model:
         """The index in q of a named joint; raises ModelError."""
     def data(self) -> Data:
         """New buffers for the algorithms, allocated once."""
+    def reroot(self, stance: str, contact: tuple[float, float] = (0.0, 0.0)) -> Model:
+        """The robot standing on link `stance` at `contact` (its planar coordinates): a new model on
+        a passive revolute support joint "support", first in q; a floating base is dropped."""
     def __reduce__(self) -> tuple[Any, tuple[dict[str, Any]]]: ...
     @classmethod
     def _from_state(cls, state: dict[str, Any]) -> Model: ...
@@ -137,6 +140,8 @@ class BalanceSystem:
     def n_actuated(self) -> int: ...
     def gains(self, q: ArrayLike, qd: ArrayLike) -> dict[str, Any]:
         """The plant gains at (q, qd): Y1, Y2, Y3, D, E, Tc, Gv, Gv_joints, L, ..."""
+    def balanced(self, q: ArrayLike) -> npt.NDArray[np.float64]:
+        """A copy of q with the support angle that puts the centre of mass over the support."""
 
 # ---- composing models in code, and kinematic loops ----
 
