@@ -202,6 +202,7 @@ def main():
     print(f"| ours / Pinocchio's per call (ratio); ABA of {args.states} states in states/s | ABA | CRBA | RNEA "
           f"| `aba_batch` ({cores} threads) / loop over `pinocchio.aba` / pool of {cores} Pinocchio processes |")
     print("|---|---:|---:|---:|---:|")
+    warmed = False
     for n_key, (label, ours, make_pin) in zip([0] + CHAINS, mechanisms()):
         pm = make_pin()
         check_agreement(label, ours, pm, rng)
@@ -215,6 +216,10 @@ def main():
             else:
                 ours_args = [(ours, data, s[0], s[1], s[2]) for s in states]
                 pin_args = [(pm, pd, s[0], s[1], s[2]) for s in states]
+            if not warmed:
+                # one discarded measurement first: the first rounds of a run read slow (caches, clock)
+                per_call_pair((getattr(planar, name), ours_args), (getattr(pin, name), pin_args), 3)
+                warmed = True
             t_ours, t_pin = per_call_pair((getattr(planar, name), ours_args), (getattr(pin, name), pin_args), args.repeat)
             cells.append(f"{time_text(t_ours)} / {time_text(t_pin)} (**{t_ours / t_pin:.2f}**)")
         r_ours, r_loop, r_pool = batch_rates(label, ours, pm, n_key, args.states, args.repeat, rng, cores)

@@ -54,7 +54,9 @@ fn crba<'py>(
     let n = model.nq();
     let q = vector(q, "q", n)?;
     let h = planar_multibody::crba(model, data, q.slice()).map_err(to_py)?;
-    Ok(Array2::from_shape_fn((n, n), |(i, j)| h[(i, j)]).into_pyarray(py))
+    // H is symmetric, both triangles written: its column-major storage is the row-major array
+    let h = Array2::from_shape_vec((n, n), h.as_slice().to_vec()).map_err(|e| input(format!("crba: {e}")))?;
+    Ok(h.into_pyarray(py))
 }
 
 /// Inverse dynamics (RNEA): the joint forces tau that give qdd at (q, qd) under gravity.

@@ -7,8 +7,8 @@ use crate::errors::{PlanarError, to_py};
 use crate::model::PyModel;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2};
-use planar_balance::gains::{PlantGains, TimeConstant, Workspace, plant_gains};
 use planar_balance::experiment::balance_support_angle;
+use planar_balance::gains::{PlantGains, TimeConstant, Workspace, plant_gains};
 use planar_balance::{BalanceSystem, Error, Mapping};
 use planar_multibody::nalgebra::DMatrix;
 use pyo3::create_exception;
@@ -129,7 +129,8 @@ impl PyBalanceSystem {
     /// where the centre of mass is at the support point.
     fn balanced<'py>(&self, py: Python<'py>, q: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let mut q = vector(q, "q", self.system.nv())?.slice().to_vec();
-        balance_support_angle(self.system.model(), self.system.support_joint(), &mut q).map_err(balance_err)?;
+        balance_support_angle(self.system.model(), self.system.support_joint(), &mut q)
+            .map_err(balance_err)?;
         Ok(q.into_pyarray(py))
     }
 

@@ -360,7 +360,8 @@ impl PyModel {
     /// way to put a legged robot on a point foot (the scenarios' `robot.stance`).
     #[pyo3(signature = (stance, contact = (0.0, 0.0)))]
     fn reroot(&self, stance: &str, contact: (f64, f64)) -> PyResult<PyModel> {
-        let r = reroot::reroot(&self.inner, stance, [contact.0, contact.1], &Default::default()).map_err(to_py)?;
+        let r = reroot::reroot(&self.inner, stance, [contact.0, contact.1], &Default::default())
+            .map_err(to_py)?;
         Ok(PyModel::built(r.model))
     }
 
