@@ -79,6 +79,22 @@ impl PyLoops {
     fn engine<'a>(&self, py: Python<'a>) -> Bound<'a, PyModel> {
         self.model.bind(py).clone()
     }
+
+    /// A copy of `qd` made consistent at `q` by `fix` (assembly or projection of velocities).
+    fn velocities_by<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        fix: fn(&Model, &mut LoopData, &[f64], &mut [f64]) -> planar_multibody::error::Result<()>,
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let model = self.engine(py);
+        let m = &*model.get().inner;
+        let q = vector(q, "q", m.nq())?;
+        let mut qd = vector(qd, "qd", m.nq())?.slice().to_vec();
+        fix(m, &mut self.ld, q.slice(), &mut qd).map_err(to_py)?;
+        Ok(PyArray1::from_vec(py, qd))
+    }
 }
 
 #[pymethods]
@@ -245,12 +261,7 @@ impl PyLoops {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let model = self.engine(py);
-        let m = &*model.get().inner;
-        let q = vector(q, "q", m.nq())?;
-        let mut qd = vector(qd, "qd", m.nq())?.slice().to_vec();
-        loops::assemble_velocities(m, &mut self.ld, q.slice(), &mut qd).map_err(to_py)?;
-        Ok(PyArray1::from_vec(py, qd))
+        self.velocities_by(py, q, qd, loops::assemble_velocities)
     }
 
     /// The orthogonal projection of `qd` onto K(q) qd = 0 (the smallest change of qd).
@@ -260,12 +271,7 @@ impl PyLoops {
         q: &Bound<'py, PyAny>,
         qd: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let model = self.engine(py);
-        let m = &*model.get().inner;
-        let q = vector(q, "q", m.nq())?;
-        let mut qd = vector(qd, "qd", m.nq())?.slice().to_vec();
-        loops::project_velocities(m, &mut self.ld, q.slice(), &mut qd).map_err(to_py)?;
-        Ok(PyArray1::from_vec(py, qd))
+        self.velocities_by(py, q, qd, loops::project_velocities)
     }
 
     /// G (nq, dof) and g (nq,) at (q, qd): qd = G yd and qdd = G ydd + g, with the independent

@@ -134,14 +134,57 @@ fn solve_fixed<const N: usize>(l: &[Real], b: &mut [Real]) {
 }
 
 /// [`ltdl_factor`] for a serial chain, where H is dense: the same rank-1 updates (step 1 of
-/// the module listing with every `i < k` an ancestor of k), applied two pivots at a time.
-/// Pivot k first updates column k - 1 (so that pivot k - 1 is ready), then every column
-/// `i < k - 1` takes both updates in one pass, `x -= a y + b z`: half the passes over the
-/// columns, twice the arithmetic per load, and one division per pivot instead of one per
-/// entry. Its twin is the one-pivot-at-a-time loop of the tree path, which the test below
-/// runs on a chain's H.
+/// the module listing with every `i < k` an ancestor of k), applied four pivots at a time (then
+/// two, then one). The block's pivots first update the block's own columns, highest first (so
+/// that each pivot is ready when its turn comes), then every column `i` left of the block takes
+/// the four updates in one pass, `x -= a1 y1 + a2 y2 + a3 y3 + a4 y4`: a quarter of the passes
+/// over the columns, four times the arithmetic per load and store of `x`, and one division per
+/// pivot instead of one per entry. Its twin is the one-pivot-at-a-time loop of the tree path,
+/// which the test below runs on a chain's H. Not inlined: at 8 joints and more its work dwarfs
+/// a call, and inlined it changed the code of the small fixed-size paths around it.
+#[inline(never)]
 fn factor_chain(h: &mut [Real], n: usize) -> Result<()> {
+    let pivot = |d: Real, index: usize| {
+        if d > 0.0 { Ok(1.0 / d) } else { Err(Error::SingularInertia { index, pivot: d }) }
+    };
     let mut k = n;
+    while k >= 4 {
+        let k4 = k - 4;
+        // columns k4..k and the columns left of them are disjoint slices
+        let (left, right) = h.split_at_mut(k4 * n);
+        let (col4, right) = right.split_at_mut(n);
+        let (col3, right) = right.split_at_mut(n);
+        let (col2, col1) = right.split_at_mut(n);
+        // the block's pivots on the block's columns, rows 0..=column
+        let inv1 = pivot(col1[k4 + 3], k4 + 3)?;
+        for (col, j) in [(&mut *col2, k4 + 2), (&mut *col3, k4 + 1), (&mut *col4, k4)] {
+            let a = col1[j] * inv1;
+            axpy_neg(&mut col[..=j], a, &col1[..=j]);
+            col1[j] = a;
+        }
+        let inv2 = pivot(col2[k4 + 2], k4 + 2)?;
+        for (col, j) in [(&mut *col3, k4 + 1), (&mut *col4, k4)] {
+            let a = col2[j] * inv2;
+            axpy_neg(&mut col[..=j], a, &col2[..=j]);
+            col2[j] = a;
+        }
+        let inv3 = pivot(col3[k4 + 1], k4 + 1)?;
+        let a = col3[k4] * inv3;
+        axpy_neg(&mut col4[..=k4], a, &col3[..=k4]);
+        col3[k4] = a;
+        let inv4 = pivot(col4[k4], k4)?;
+        // then every column left of the block, all four updates in one pass
+        for i in (0..k4).rev() {
+            let a = [col1[i] * inv1, col2[i] * inv2, col3[i] * inv3, col4[i] * inv4];
+            axpy4_neg(
+                &mut left[i * n..i * n + i + 1],
+                a,
+                [&col1[..=i], &col2[..=i], &col3[..=i], &col4[..=i]],
+            );
+            (col1[i], col2[i], col3[i], col4[i]) = (a[0], a[1], a[2], a[3]);
+        }
+        k = k4;
+    }
     while k >= 2 {
         let (k1, k2) = (k - 1, k - 2);
         // columns k2 and k1 and the columns left of them are disjoint slices
@@ -150,19 +193,12 @@ fn factor_chain(h: &mut [Real], n: usize) -> Result<()> {
         let hkk = rest[0];
         let (left, mid) = left.split_at_mut(k2 * n);
         let col2 = &mut mid[..k1];
-        if !(hkk > 0.0) {
-            return Err(Error::SingularInertia { index: k1, pivot: hkk });
-        }
-        let inv1 = 1.0 / hkk;
+        let inv1 = pivot(hkk, k1)?;
         // pivot k1 on column k2 (rows 0..=k2)
         let a = col1[k2] * inv1;
         axpy_neg(col2, a, &col1[..=k2]);
         col1[k2] = a;
-        let hkk2 = col2[k2];
-        if !(hkk2 > 0.0) {
-            return Err(Error::SingularInertia { index: k2, pivot: hkk2 });
-        }
-        let inv2 = 1.0 / hkk2;
+        let inv2 = pivot(col2[k2], k2)?;
         for i in (0..k2).rev() {
             let a = col1[i] * inv1;
             let b = col2[i] * inv2;
@@ -172,10 +208,21 @@ fn factor_chain(h: &mut [Real], n: usize) -> Result<()> {
         }
         k -= 2;
     }
-    if k == 1 && !(h[0] > 0.0) {
-        return Err(Error::SingularInertia { index: 0, pivot: h[0] });
+    if k == 1 {
+        pivot(h[0], 0)?;
     }
     Ok(())
+}
+
+/// `x -= a[0] y[0] + a[1] y[1] + a[2] y[2] + a[3] y[3]` over equal-length slices (see
+/// [`axpy_neg`]).
+#[inline(always)]
+fn axpy4_neg(x: &mut [Real], a: [Real; 4], y: [&[Real]; 4]) {
+    let len = x.len().min(y[0].len()).min(y[1].len()).min(y[2].len()).min(y[3].len());
+    let (x, y0, y1, y2, y3) = (&mut x[..len], &y[0][..len], &y[1][..len], &y[2][..len], &y[3][..len]);
+    for t in 0..len {
+        x[t] = fma(-a[3], y3[t], fma(-a[2], y2[t], fma(-a[1], y1[t], fma(-a[0], y0[t], x[t]))));
+    }
 }
 
 /// `x -= a y + b z` over equal-length slices (see [`axpy_neg`]).
@@ -349,7 +396,7 @@ mod tests {
     /// the same H by hiding that the model is a chain), for odd and even sizes.
     #[test]
     fn chain_factor_matches_the_one_pivot_loop() {
-        for n in 1..14 {
+        for n in 1..24 {
             let model = models::revolute_chain(n);
             let mut data = Data::new(&model);
             let q: Vec<Real> = (0..n).map(|i| 0.3 * i as Real - 0.7).collect();
