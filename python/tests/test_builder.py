@@ -301,6 +301,19 @@ def test_builder_errors_are_model_errors_naming_the_culprit(edit, message):
         edit(one_body())
 
 
+def test_a_floating_base_that_fails_adds_nothing():
+    b = one_body()
+    with pytest.raises(planar.ModelError, match="torso"):
+        b.add_floating_base("torso", mass=-1.0)
+    assert not (b.has_link("torso_x") or b.has_link("torso_y") or b.has_link("torso"))
+    assert b.build().nq == 1
+    assert b.add_floating_base("torso", mass=2.0, inertia=0.1).build().joint_names[1:] == [
+        "torso_x",
+        "torso_y",
+        "torso_theta",
+    ]
+
+
 def test_build_errors():
     massless = ModelBuilder().add_body("a", "world", JointSpec.revolute("ja"))
     with pytest.raises(planar.ModelError, match="joint `ja`: the subtree it moves has zero mass"):

@@ -289,9 +289,17 @@ impl ModelBuilder {
     pub fn add_floating_base(&mut self, name: &str, parent: &str, inertia: Inertia) -> Result<usize> {
         let bx = format!("{name}_x");
         let by = format!("{name}_y");
-        self.add_body(&bx, parent, JointSpec::prismatic(&bx, [1.0, 0.0]), Inertia::ZERO)?;
-        self.add_body(&by, &bx, JointSpec::prismatic(&by, [0.0, 1.0]), Inertia::ZERO)?;
-        self.add_body(name, &by, JointSpec::revolute(&format!("{name}_theta")), inertia)
+        // all three bodies or none: on an error (a name taken, a bad inertia) the builder is
+        // left as it was, not with the first bodies of the base added
+        let before = self.clone();
+        let added = self
+            .add_body(&bx, parent, JointSpec::prismatic(&bx, [1.0, 0.0]), Inertia::ZERO)
+            .and_then(|_| self.add_body(&by, &bx, JointSpec::prismatic(&by, [0.0, 1.0]), Inertia::ZERO))
+            .and_then(|_| self.add_body(name, &by, JointSpec::revolute(&format!("{name}_theta")), inertia));
+        if added.is_err() {
+            *self = before;
+        }
+        added
     }
 
     /// Adds a named frame on link `link` with pose `frame_x_link`
@@ -836,6 +844,21 @@ fn check_joint(j: &mut JointSpec) -> Result<()> {
 mod tests {
     use super::*;
     use crate::{Data, ExternalForces, aba, crba, ltdl_factor};
+
+    /// A floating base that cannot be added (here: a negative mass on its last body) leaves the
+    /// builder as it was, without the two intermediate bodies it had added first.
+    #[test]
+    fn failed_floating_base_adds_nothing() {
+        let mut b = ModelBuilder::new();
+        b.add_body("a", "world", JointSpec::revolute("j1"), Inertia::new(1.0, [0.3, 0.1], 0.02)).unwrap();
+        let err = b.add_floating_base("torso", "world", Inertia::new(-1.0, [0.0, 0.0], 0.1)).unwrap_err();
+        assert!(matches!(err, Error::InvalidInertia { ref body, .. } if body == "torso"), "{err}");
+        assert!(!b.has_link("torso_x") && !b.has_link("torso_y") && !b.has_link("torso"));
+        assert_eq!(b.build().unwrap().nv(), 1);
+        // and the same name then goes in whole
+        b.add_floating_base("torso", "world", Inertia::new(2.0, [0.0, 0.0], 0.1)).unwrap();
+        assert_eq!(b.build().unwrap().joint_names_in_order()[1..], ["torso_x", "torso_y", "torso_theta"]);
+    }
 
     /// The identity the singularity test rests on: ABA's pivots `D_i = S_i^T I^A_i S_i` are the
     /// pivots of the leaves-first LTDL factorisation of H, on a branched tree with prismatic joints.
