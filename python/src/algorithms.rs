@@ -24,6 +24,7 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(gravity_forces, m)?)?;
     m.add_function(wrap_pyfunction!(center_of_mass, m)?)?;
     m.add_function(wrap_pyfunction!(forward_kinematics, m)?)?;
+    m.add_function(wrap_pyfunction!(frame_poses, m)?)?;
     m.add_function(wrap_pyfunction!(kinetic_energy, m)?)?;
     m.add_function(wrap_pyfunction!(potential_energy, m)?)?;
     m.add_function(wrap_pyfunction!(crba_batch, m)?)?;
@@ -160,6 +161,28 @@ fn forward_kinematics<'py>(
         1 => x[i].r[0],
         _ => x[i].r[1],
     });
+    Ok(poses.into_pyarray(py))
+}
+
+/// The pose of every named frame at q, shape (n_frames, 3): per row [angle, x, y] in world
+/// coordinates, in the order of `model.frame_names` (welded links, URDF frames, frames added
+/// with `ModelBuilder.add_frame`).
+#[pyfunction]
+fn frame_poses<'py>(
+    py: Python<'py>,
+    model: &Bound<'py, PyModel>,
+    mut data: PyRefMut<'py, PyData>,
+    q: &Bound<'py, PyAny>,
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let (model, data) = engine(model.get(), &mut data)?;
+    let q = vector(q, "q", model.nq())?;
+    planar_multibody::forward_kinematics(model, data, q.slice()).map_err(to_py)?;
+    let n = model.frames().len();
+    let mut poses = Array2::zeros((n, 3));
+    for k in 0..n {
+        let ([x, y], angle) = planar_multibody::frame_pose(model, data, k);
+        (poses[(k, 0)], poses[(k, 1)], poses[(k, 2)]) = (angle, x, y);
+    }
     Ok(poses.into_pyarray(py))
 }
 

@@ -212,3 +212,20 @@ def test_against_pinocchio_live(rng):
         m = pin.crba(pm, pd, q)
         m = np.triu(m) + np.triu(m, 1).T
         np.testing.assert_allclose(planar.crba(model, data, q), m, atol=1e-12)
+
+
+def test_frame_poses_closed_form(rng):
+    # one revolute joint at (0.2, -0.1) and a frame on its link at (0.3, 0.1) turned by 0.4
+    b = planar.ModelBuilder()
+    b.add_body("link", "world", planar.JointSpec.revolute("j", at=(0.2, -0.1)), mass=1.0, com=(0.5, 0.0), inertia=0.1)
+    b.add_frame("tip", "link", at=(0.3, 0.1), theta=0.4)
+    model = b.build()
+    data = model.data()
+    assert model.frame_names == ["tip"]
+    for q in rng.uniform(-3.0, 3.0, size=5):
+        (angle, x, y), = planar.frame_poses(model, data, [q])
+        c, s = np.cos(q), np.sin(q)
+        assert angle == pytest.approx(q + 0.4, abs=1e-14)
+        np.testing.assert_allclose([x, y], [0.2 + c * 0.3 - s * 0.1, -0.1 + s * 0.3 + c * 0.1], atol=1e-15)
+    with pytest.raises(planar.InputError, match=r"^q: expected shape \(1,\)"):
+        planar.frame_poses(model, data, [0.0, 0.0])

@@ -115,6 +115,9 @@ def center_of_mass(model: Model, data: Data, q: ArrayLike) -> Array:
 def forward_kinematics(model: Model, data: Data, q: ArrayLike) -> Array:
     """Body poses, shape (nb, 3): [angle, x, y] per body, row 0 the base."""
 
+def frame_poses(model: Model, data: Data, q: ArrayLike) -> Array:
+    """Named frame poses, shape (n_frames, 3): [angle, x, y] in the order of model.frame_names."""
+
 def kinetic_energy(model: Model, data: Data, q: ArrayLike, qd: ArrayLike) -> float:
     """Kinetic energy (J)."""
 
