@@ -261,12 +261,8 @@ fn crba_batch<'py>(
         .detach(|| {
             batch(model, n_rows, n * n, |model, data, r, out| {
                 let h = planar_multibody::crba(model, data, &q[r * n..(r + 1) * n])?;
-                // row-major H, as numpy lays out the output
-                for i in 0..n {
-                    for j in 0..n {
-                        out[i * n + j] = h[(i, j)];
-                    }
-                }
+                // H is symmetric, both triangles written: its column-major storage is row-major
+                out.copy_from_slice(h.as_slice());
                 Ok(())
             })
         })
@@ -286,31 +282,18 @@ fn rnea_batch<'py>(
     QD: &Bound<'py, PyAny>,
     QDD: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let model = &*model.get().inner;
-    let n = model.nq();
-    let (n_rows, q) = rows(Q, "Q", None, n)?;
-    let (_, qd) = rows(QD, "QD", Some(n_rows), n)?;
-    let (_, qdd) = rows(QDD, "QDD", Some(n_rows), n)?;
-    let (q, qd, qdd) = (q.slice(), qd.slice(), qdd.slice());
-    let out = py
-        .detach(|| {
-            batch(model, n_rows, n, |model, data, r, out| {
-                let s = r * n..(r + 1) * n;
-                let tau = planar_multibody::rnea(
-                    model,
-                    data,
-                    &q[s.clone()],
-                    &qd[s.clone()],
-                    &qdd[s],
-                    ExternalForces::None,
-                )?;
-                out.copy_from_slice(tau.as_slice());
-                Ok(())
-            })
-        })
-        .map_err(|(r, e)| at_row(r, e))?;
-    let out = Array2::from_shape_vec((n_rows, n), out).map_err(|e| input(format!("rnea_batch: {e}")))?;
-    Ok(out.into_pyarray(py))
+    state_batch(
+        py,
+        model,
+        [(Q, "Q"), (QD, "QD"), (QDD, "QDD")],
+        "rnea_batch",
+        |model, data, q, qd, qdd, out| {
+            out.copy_from_slice(
+                planar_multibody::rnea(model, data, q, qd, qdd, ExternalForces::None)?.as_slice(),
+            );
+            Ok(())
+        },
+    )
 }
 
 /// `aba` for every row of Q, QD, TAU (each of shape (N, nq)): qdd, shape (N, nq).
@@ -324,29 +307,47 @@ fn aba_batch<'py>(
     QD: &Bound<'py, PyAny>,
     TAU: &Bound<'py, PyAny>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    state_batch(
+        py,
+        model,
+        [(Q, "Q"), (QD, "QD"), (TAU, "TAU")],
+        "aba_batch",
+        |model, data, q, qd, tau, out| {
+            out.copy_from_slice(
+                planar_multibody::aba(model, data, q, qd, tau, ExternalForces::None)?.as_slice(),
+            );
+            Ok(())
+        },
+    )
+}
+
+/// One engine call per row of three (N, nq) arrays (named as the Python arguments), on all
+/// cores without the GIL: `call` writes row r's nq results (what rnea_batch and aba_batch share).
+fn state_batch<'py, F>(
+    py: Python<'py>,
+    model: &Bound<'py, PyModel>,
+    args: [(&Bound<'py, PyAny>, &str); 3],
+    what: &str,
+    call: F,
+) -> PyResult<Bound<'py, PyArray2<f64>>>
+where
+    F: Fn(&Model, &mut Data, &[f64], &[f64], &[f64], &mut [f64]) -> Result<(), Error> + Sync,
+{
     let model = &*model.get().inner;
     let n = model.nq();
-    let (n_rows, q) = rows(Q, "Q", None, n)?;
-    let (_, qd) = rows(QD, "QD", Some(n_rows), n)?;
-    let (_, tau) = rows(TAU, "TAU", Some(n_rows), n)?;
-    let (q, qd, tau) = (q.slice(), qd.slice(), tau.slice());
+    let [(a, a_name), (b, b_name), (c, c_name)] = args;
+    let (n_rows, a) = rows(a, a_name, None, n)?;
+    let (_, b) = rows(b, b_name, Some(n_rows), n)?;
+    let (_, c) = rows(c, c_name, Some(n_rows), n)?;
+    let (a, b, c) = (a.slice(), b.slice(), c.slice());
     let out = py
         .detach(|| {
             batch(model, n_rows, n, |model, data, r, out| {
                 let s = r * n..(r + 1) * n;
-                let qdd = planar_multibody::aba(
-                    model,
-                    data,
-                    &q[s.clone()],
-                    &qd[s.clone()],
-                    &tau[s],
-                    ExternalForces::None,
-                )?;
-                out.copy_from_slice(qdd.as_slice());
-                Ok(())
+                call(model, data, &a[s.clone()], &b[s.clone()], &c[s], out)
             })
         })
         .map_err(|(r, e)| at_row(r, e))?;
-    let out = Array2::from_shape_vec((n_rows, n), out).map_err(|e| input(format!("aba_batch: {e}")))?;
+    let out = Array2::from_shape_vec((n_rows, n), out).map_err(|e| input(format!("{what}: {e}")))?;
     Ok(out.into_pyarray(py))
 }
