@@ -1,37 +1,48 @@
 //! Partial derivatives of the inverse dynamics: `d tau / d q` and `d tau / d qd` (and
 //! `d tau / d qdd = H`, from [`crate::crba`]).
 //!
-//! Source: the RNEA (RBDA table 5.1) differentiated in forward mode, one joint variable at a
-//! time, with RBDA's identity for a one-degree-of-freedom joint, `d(i_X_p)/dq_i = -(S_i x) i_X_p`
-//! (eq. 3.40 in planar form), so that for `q_j`:
+//! Source: the RNEA (RBDA table 5.1) differentiated analytically in world coordinates, in the
+//! manner of Carpentier and Mansard (RSS 2018) with planar vectors. A change of `q_j` turns the
+//! subtree of j about the joint's axis `S_j`: every world quantity attached to it changes by
+//! `S_j x` (`S_j x*` for forces), so that the derivatives reduce to composites over subtrees and
+//! a few dot products per pair of a body and an ancestor. With `w = v_p`, `alpha = a_p` (the
+//! parent's world velocity and acceleration, gravity included), `psi_j = S_j x w`,
+//! `gamma_j = S_j x alpha - psi_j x w` (both without an angular part), and per body the map
+//! `B_k psi = I_k (psi x v_k) + psi x* (I_k v_k) + v_k x* (I_k psi)`, which in the plane is
+//! `psi_w beta_k` with `beta_k = 2 [c_k . v_k, -p_y, p_x]` (`c_k` the first moment of mass,
+//! `p` the linear momentum, all in world coordinates; the other two columns cancel), so that
+//! `B_k psi_j = 0`:
 //!
-//! 1. body j: `dv_j = v_j x S_j`, `da_j = (i_X_p a_p) x S_j + (dv_j x S_j) qd_j`; for `qd_j`:
-//!    `dv_j = S_j`, `da_j = v_j x S_j`;
-//! 2. the bodies k below j: `dv_k = k_X_p dv_p`, `da_k = k_X_p da_p + (dv_k x S_k) qd_k`; every
-//!    other body's motion does not depend on `q_j` or `qd_j`;
-//! 3. their forces `df_k = I_k da_k + dv_k x* I_k v_k + v_k x* I_k dv_k`, minus the change of a
-//!    world external force seen in the turning frame (`-(S_j in k) x* f_ext`);
-//! 4. inward over the subtree, then along the ancestors of j only, with the force transform's
-//!    own derivative at j, `d(X^T F_j)/dq_j = X^T (dF_j + S_j x* F_j)`; `d tau_i = S_i . dF_i`.
+//! 1. outward: world axes `S_i`, velocities, accelerations, inertias, joint forces `F_i`;
+//! 2. inward: the composites `I^c_i`, `beta^c_i` and the world external forces `F^ext_i` of
+//!    each subtree; per body `F^s_i = I^c_i S_i`, `b_i = beta^c_i . S_i`, `e_i = S_i x* F^ext_i`,
+//!    `Phi_j = S_j x* (F_j + F^ext_j) - I^c_j gamma_j` and
+//!    `Omega_j = (S_j)_w beta^c_j - 2 I^c_j psi_j`;
+//! 3. for i in the subtree of j: `d tau_i / d q_j = -S_j . e_i - F^s_i . gamma_j`,
+//!    `d tau_i / d qd_j = b_i (S_j)_w - 2 F^s_i . psi_j`; for i a proper ancestor of j:
+//!    `d tau_i / d q_j = S_i . Phi_j`, `d tau_i / d qd_j = S_i . Omega_j`; every other entry is
+//!    zero.
 //!
-//! Cost: O(n d) for a tree of depth d (each variable touches its subtree and its ancestors).
+//! External forces given in body coordinates turn with their bodies, so only world ones give
+//! `F^ext` terms. Cost: O(n) for the passes and O(n d) dot products for a tree of depth d.
 //!
 //! The forward dynamics' derivatives follow by the chain rule through `tau(q, qd, qdd(q, qd,
 //! tau)) = tau`: `d qdd / d q = -H^-1 d tau / d q`, `d qdd / d qd = -H^-1 d tau / d qd`,
-//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd` and H's
-//! tree-sparse LTDL factor ([`aba_derivatives`]; O(n^2 d)).
+//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd`; each of the
+//! 3n columns is one solve with H by the ABA's inward and outward passes on the articulated
+//! inertias it left (RBDA table 7.1 with no velocity, gravity or external force), O(n) each,
+//! four side by side in vector lanes, so O(n^2) in all ([`aba_derivatives`]).
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
 use crate::algorithms::aba::aba;
-use crate::algorithms::crba::crba;
-use crate::algorithms::ltdl::{ltdl_factor, ltdl_solve};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
-use crate::spatial::{Force, Motion, Real};
+use crate::spatial::{Force, Inertia, Motion, Real};
 use nalgebra::DMatrix;
+use wide::f64x4;
 
 /// The workspace and results of [`rnea_derivatives`]: `d tau / d q` and `d tau / d qd`, each
 /// `nv x nv` (row i: `tau_i`, column j: the variable `q_j` or `qd_j`).
@@ -39,14 +50,22 @@ use nalgebra::DMatrix;
 pub struct RneaDerivatives {
     dtau_dq: DMatrix<Real>,
     dtau_dqd: DMatrix<Real>,
-    dv: Vec<Motion>,
-    da: Vec<Motion>,
-    df: Vec<Force>,
-    /// The differentiated joint's axis in each body's coordinates (for world external forces).
-    axis: Vec<Motion>,
-    in_subtree: Vec<bool>,
-    /// The world external forces in body coordinates.
-    f_ext_body: Vec<Force>,
+    /// Per body, world coordinates: the joint axis, velocity and acceleration.
+    s: Vec<Motion>,
+    v: Vec<Motion>,
+    a: Vec<Motion>,
+    /// Per subtree, world coordinates: the composite inertia, `beta^c` and the external forces.
+    i_c: Vec<Inertia>,
+    beta_c: Vec<Force>,
+    f_ext_c: Vec<Force>,
+    /// Per body: `F^s`, `b`, `e`, `Phi`, `Omega`, `psi`, `gamma` of the module documentation.
+    f_s: Vec<Force>,
+    b: Vec<Real>,
+    e: Vec<Force>,
+    phi: Vec<Force>,
+    omega: Vec<Force>,
+    psi: Vec<Motion>,
+    gamma: Vec<Motion>,
 }
 
 impl RneaDerivatives {
@@ -56,12 +75,19 @@ impl RneaDerivatives {
         RneaDerivatives {
             dtau_dq: DMatrix::zeros(n, n),
             dtau_dqd: DMatrix::zeros(n, n),
-            dv: vec![Motion::ZERO; nb],
-            da: vec![Motion::ZERO; nb],
-            df: vec![Force::ZERO; nb],
-            axis: vec![Motion::ZERO; nb],
-            in_subtree: vec![false; nb],
-            f_ext_body: vec![Force::ZERO; nb],
+            s: vec![Motion::ZERO; nb],
+            v: vec![Motion::ZERO; nb],
+            a: vec![Motion::ZERO; nb],
+            i_c: vec![Inertia::ZERO; nb],
+            beta_c: vec![Force::ZERO; nb],
+            f_ext_c: vec![Force::ZERO; nb],
+            f_s: vec![Force::ZERO; nb],
+            b: vec![0.0; nb],
+            e: vec![Force::ZERO; nb],
+            phi: vec![Force::ZERO; nb],
+            omega: vec![Force::ZERO; nb],
+            psi: vec![Motion::ZERO; nb],
+            gamma: vec![Motion::ZERO; nb],
         }
     }
 
@@ -93,7 +119,7 @@ pub fn rnea_derivatives(
     check_vec("qd", qd, n)?;
     check_vec("qdd", qdd, n)?;
     f_ext.check(n)?;
-    if out.dtau_dq.nrows() != n || out.dv.len() != model.nb {
+    if out.dtau_dq.nrows() != n || out.s.len() != model.nb {
         return Err(crate::Error::SizeMismatch {
             what: "RneaDerivatives (made for another model)",
             expected: n,
@@ -103,119 +129,88 @@ pub fn rnea_derivatives(
     let mut tau = std::mem::take(&mut data.tau);
     rnea_passes(model, data, Some(q), Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
     data.tau = tau;
-    let world = match f_ext {
-        ExternalForces::World(fe) => {
-            for i in 1..model.nb {
-                out.f_ext_body[i] = data.x_world[i].apply_force(&fe[i - 1]);
-            }
-            true
-        }
-        _ => false,
-    };
-    for j in 1..model.nb {
-        column(model, data, out, qd, j, Variable::Position, world);
-        column(model, data, out, qd, j, Variable::Velocity, false);
-    }
+    world_passes(model, data, out, f_ext);
+    entries(model, out);
     Ok(())
 }
 
-/// Which variable of joint j a column differentiates by.
-#[derive(Clone, Copy, PartialEq)]
-enum Variable {
-    Position,
-    Velocity,
+/// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
+/// coordinates): the one column of the module documentation's `B` that does not cancel.
+#[inline(always)]
+fn beta(inertia: &Inertia, v: &Motion) -> Force {
+    let p = inertia.mul_motion(v);
+    let c = inertia.h;
+    Force::new(2.0 * (c[0] * v.vx + c[1] * v.vy), -2.0 * p.fy, 2.0 * p.fx)
 }
 
-/// Column `j - 1` of `d tau / d q` or `d tau / d qd` (steps 1-4 of the module documentation).
-fn column(
-    model: &Model,
-    data: &Data,
-    out: &mut RneaDerivatives,
-    qd: &[Real],
-    j: usize,
-    var: Variable,
-    world: bool,
-) {
-    let nb = model.nb;
-    let (parent, joint, inertia) = (&model.parent, &model.joint_type, &model.inertia);
-    let (x_up, v, a, f) = (&data.x_up, &data.v, &data.a, &data.f);
-    let s = joint[j].s();
-    // 1. the joint's own body
-    let (dv, da) = match var {
-        Variable::Position => {
-            let dv = v[j].cross_motion(&s);
-            let ap = x_up[j].apply_motion(&a[parent[j]]);
-            (dv, ap.cross_motion(&s) + joint[j].v_cross_s(&dv, qd[j - 1]))
-        }
-        Variable::Velocity => (s, v[j].cross_motion(&s)),
-    };
-    out.dv[j] = dv;
-    out.da[j] = da;
-    out.axis[j] = s;
-    // 2. the subtree below j, parents first: the consecutive range of a depth-first numbering,
-    // or the bodies after j whose parent is in the subtree
-    let end = model.topology.subtree(j).map_or(nb, |r| r.end);
-    let contiguous = model.topology.subtree(j).is_some();
-    out.in_subtree[j] = true;
-    for k in j + 1..end {
-        let p = parent[k];
-        let inside = contiguous || out.in_subtree[p];
-        out.in_subtree[k] = inside;
-        if !inside {
-            continue;
-        }
-        let dv = x_up[k].apply_motion(&out.dv[p]);
-        out.dv[k] = dv;
-        out.da[k] = x_up[k].apply_motion(&out.da[p]) + joint[k].v_cross_s(&dv, qd[k - 1]);
-        if world {
-            out.axis[k] = x_up[k].apply_motion(&out.axis[p]);
+/// Steps 1 and 2 of the module documentation, after the RNEA's passes (body coordinates).
+fn world_passes(model: &Model, data: &Data, out: &mut RneaDerivatives, f_ext: ExternalForces) {
+    let g = model.gravity;
+    let base_a = Motion::new(0.0, -g[0], -g[1]);
+    for i in 1..model.nb {
+        let x = &data.x_world[i];
+        let v = x.inv_apply_motion(&data.v[i]);
+        let inertia = model.inertia[i].transform_to_parent(x);
+        out.s[i] = model.joint_type[i].world_s(x);
+        out.v[i] = v;
+        out.a[i] = x.inv_apply_motion(&data.a[i]);
+        out.i_c[i] = inertia;
+        out.beta_c[i] = beta(&inertia, &v);
+        out.f_ext_c[i] = match f_ext {
+            ExternalForces::World(fe) => fe[i - 1],
+            ExternalForces::None | ExternalForces::Body(_) => Force::ZERO,
+        };
+    }
+    for i in (1..model.nb).rev() {
+        let p = model.parent[i];
+        let (s, ic, bc, fe) = (out.s[i], out.i_c[i], out.beta_c[i], out.f_ext_c[i]);
+        let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (out.v[p], out.a[p]) };
+        let psi = s.cross_motion(&w);
+        let gamma = s.cross_motion(&alpha) - psi.cross_motion(&w);
+        let f = data.x_world[i].inv_apply_force(&data.f[i]);
+        out.f_s[i] = ic.mul_motion(&s);
+        out.b[i] = s.dot(&bc);
+        out.e[i] = s.cross_force(&fe);
+        out.phi[i] = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
+        out.omega[i] = bc * s.w - ic.mul_motion(&psi) * 2.0;
+        out.psi[i] = psi;
+        out.gamma[i] = gamma;
+        if p != 0 {
+            out.i_c[p] += ic;
+            out.beta_c[p] += bc;
+            out.f_ext_c[p] += fe;
         }
     }
-    // 3. the forces of the subtree
-    for k in j..end {
-        if !out.in_subtree[k] {
-            continue;
+}
+
+/// Step 3 of the module documentation: each body i with itself and its ancestors j (local
+/// slices: the stores into the matrices cannot alias the per-body vectors they read).
+fn entries(model: &Model, out: &mut RneaDerivatives) {
+    let (n, nb) = (model.nv(), model.nb);
+    let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
+    dq.fill(0.0);
+    dqd.fill(0.0);
+    let (s, psi, gamma, parent) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb], &model.parent[..nb]);
+    let (f_s, b, e, phi, omega) =
+        (&out.f_s[..nb], &out.b[..nb], &out.e[..nb], &out.phi[..nb], &out.omega[..nb]);
+    for i in 1..nb {
+        let (f_s, b, e, phi, omega) = (f_s[i], b[i], e[i], phi[i], omega[i]);
+        let r = i - 1;
+        // j = i: the diagonal
+        let (sj, pj, gj) = (s[i], psi[i], gamma[i]);
+        dq[r * n + r] = -sj.dot(&e) - gj.dot(&f_s);
+        dqd[r * n + r] = b * sj.w - 2.0 * pj.dot(&f_s);
+        let mut j = parent[i];
+        while j != 0 {
+            let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
+            let c = j - 1;
+            // row i, column j (i in the subtree of j), and row j, column i (j above i)
+            dq[c * n + r] = -sj.dot(&e) - gj.dot(&f_s);
+            dqd[c * n + r] = b * sj.w - 2.0 * pj.dot(&f_s);
+            dq[r * n + c] = sj.dot(&phi);
+            dqd[r * n + c] = sj.dot(&omega);
+            j = parent[j];
         }
-        let ik = &inertia[k];
-        let (dv, da) = (out.dv[k], out.da[k]);
-        let mut df = ik.mul_motion(&da)
-            + dv.cross_force(&ik.mul_motion(&v[k]))
-            + v[k].cross_force(&ik.mul_motion(&dv));
-        if world {
-            df += out.axis[k].cross_force(&out.f_ext_body[k]);
-        }
-        out.df[k] = df;
-    }
-    // 4. inward over the subtree, then up the ancestors
-    let col = match var {
-        Variable::Position => &mut out.dtau_dq,
-        Variable::Velocity => &mut out.dtau_dqd,
-    };
-    let c = j - 1;
-    for r in 0..model.nv() {
-        col[(r, c)] = 0.0;
-    }
-    for k in (j..end).rev() {
-        if !out.in_subtree[k] {
-            continue;
-        }
-        out.in_subtree[k] = false;
-        let dfk = out.df[k];
-        col[(k - 1, c)] = joint[k].s_dot(&dfk);
-        if k != j {
-            let up = x_up[k].inv_apply_force(&dfk);
-            out.df[parent[k]] += up;
-        }
-    }
-    let mut g = match var {
-        Variable::Position => out.df[j] + s.cross_force(&f[j]),
-        Variable::Velocity => out.df[j],
-    };
-    let mut i = j;
-    while parent[i] != 0 {
-        g = x_up[i].inv_apply_force(&g);
-        i = parent[i];
-        col[(i - 1, c)] = joint[i].s_dot(&g);
     }
 }
 
@@ -227,9 +222,21 @@ pub struct AbaDerivatives {
     dqdd_dq: DMatrix<Real>,
     dqdd_dqd: DMatrix<Real>,
     dqdd_dtau: DMatrix<Real>,
-    l: DMatrix<Real>,
     qdd: Vec<Real>,
+    /// The solves' right-hand sides (per joint variable), articulated forces, joint forces and
+    /// accelerations (per body), [`LANES`] solves at a time.
+    rhs: Vec<[Real; LANES]>,
+    p: Vec<Lanes3>,
+    u: Vec<f64x4>,
+    acc: Vec<Lanes3>,
 }
+
+/// A 3-vector (motion or force) for each of [`LANES`] solves, component by component.
+type Lanes3 = [f64x4; 3];
+
+/// How many solves [`articulated_solve`] runs side by side: independent chains of dependent
+/// operations that the processor overlaps, where one solve waits on each body's parent.
+const LANES: usize = 4;
 
 impl AbaDerivatives {
     /// The buffers for `model`.
@@ -240,8 +247,11 @@ impl AbaDerivatives {
             dqdd_dq: DMatrix::zeros(n, n),
             dqdd_dqd: DMatrix::zeros(n, n),
             dqdd_dtau: DMatrix::zeros(n, n),
-            l: DMatrix::zeros(n, n),
             qdd: vec![0.0; n],
+            rhs: vec![[0.0; LANES]; n],
+            p: vec![[f64x4::ZERO; 3]; model.nb],
+            u: vec![f64x4::ZERO; model.nb],
+            acc: vec![[f64x4::ZERO; 3]; model.nb],
         }
     }
 
@@ -273,7 +283,7 @@ impl AbaDerivatives {
 
 /// `d qdd / d q`, `d qdd / d qd` and `d qdd / d tau` of the forward dynamics at `(q, qd, tau)`
 /// under gravity and `f_ext` into `out` (see the module documentation); `qdd` itself is
-/// `out.qdd()`, and `data` keeps H.
+/// `out.qdd()`.
 pub fn aba_derivatives(
     model: &Model,
     data: &mut Data,
@@ -294,23 +304,92 @@ pub fn aba_derivatives(
     }
     let qdd = aba(model, data, q, qd, tau, f_ext)?;
     out.qdd.copy_from_slice(qdd.as_slice());
+    // the RNEA's passes leave the ABA's articulated inertias in `data` as they were
     rnea_derivatives(model, data, &mut out.rnea, q, qd, &out.qdd, f_ext)?;
-    out.l.copy_from(crba(model, data, q)?);
-    ltdl_factor(model, &mut out.l)?;
-    for j in 0..n {
-        for (dst, src) in [(&mut out.dqdd_dq, &out.rnea.dtau_dq), (&mut out.dqdd_dqd, &out.rnea.dtau_dqd)] {
-            let mut col = dst.column_mut(j);
-            for (d, s) in col.iter_mut().zip(src.column(j).iter()) {
-                *d = -s;
+    // the 3n solves, LANES at a time: column c of [-d tau / d q, -d tau / d qd, I]
+    for first in (0..3 * n).step_by(LANES) {
+        for lane in 0..LANES {
+            let c = first + lane;
+            let src = match c / n {
+                0 => out.rnea.dtau_dq.column(c % n),
+                1 => out.rnea.dtau_dqd.column(c % n),
+                _ => {
+                    for (k, rhs) in out.rhs.iter_mut().enumerate() {
+                        rhs[lane] = Real::from(u8::from(c == 2 * n + k));
+                    }
+                    continue;
+                }
+            };
+            for (rhs, s) in out.rhs.iter_mut().zip(src.as_slice()) {
+                rhs[lane] = -s;
             }
-            ltdl_solve(model, &out.l, col.as_mut_slice())?;
         }
-        let mut col = out.dqdd_dtau.column_mut(j);
-        col.fill(0.0);
-        col[j] = 1.0;
-        ltdl_solve(model, &out.l, col.as_mut_slice())?;
+        articulated_solve(model, data, &mut out.p, &mut out.u, &mut out.acc, &mut out.rhs);
+        for lane in 0..LANES {
+            let c = first + lane;
+            let dst = match c / n {
+                0 => &mut out.dqdd_dq,
+                1 => &mut out.dqdd_dqd,
+                2 => &mut out.dqdd_dtau,
+                _ => continue,
+            };
+            for (d, rhs) in dst.column_mut(c % n).as_mut_slice().iter_mut().zip(&out.rhs) {
+                *d = rhs[lane];
+            }
+        }
     }
     Ok(())
+}
+
+/// `b <- H^-1 b` for [`LANES`] right-hand sides (`b[k]`: joint variable k's entries) by the
+/// ABA's inward and outward passes with no velocity, gravity or external force, on the
+/// articulated inertias (`U_i`, `1 / D_i`) and poses that the last ABA left in `data`:
+/// `u_i = b_i - S_i^T p_i`, `p_p += x_up[i]^T (p_i + U_i u_i / D_i)`; then `a' = x_up[i] a_p`,
+/// `x_i = (u_i - U_i^T a') / D_i`, `a_i = a' + S_i x_i`. O(n). The vectors are stored by
+/// component, each a row of the lanes, so that every step is one vector operation over them.
+fn articulated_solve(
+    model: &Model,
+    data: &Data,
+    p: &mut [Lanes3],
+    u: &mut [f64x4],
+    acc: &mut [Lanes3],
+    b: &mut [[Real; LANES]],
+) {
+    let nb = model.nb;
+    let (parent, joint) = (&model.parent[..nb], &model.joint_type[..nb]);
+    let (x_up, u_vec, d_inv) = (&data.x_up[..nb], &data.u_vec[..nb], &data.d_inv[..nb]);
+    let (p, u, acc, b) = (&mut p[..nb], &mut u[..nb], &mut acc[..nb], &mut b[..nb - 1]);
+    let splat = f64x4::splat;
+    for i in (1..nb).rev() {
+        let (s, x, uv, up) = (joint[i].s(), x_up[i], u_vec[i], parent[i]);
+        // taken, so that every p is zero again for the next solve (as `new` made them)
+        let [pn, px, py] = std::mem::replace(&mut p[i], [f64x4::ZERO; 3]);
+        let ui = f64x4::from(b[i - 1]) - (splat(s.w) * pn + splat(s.vx) * px + splat(s.vy) * py);
+        u[i] = ui;
+        if up != 0 {
+            let k = ui * splat(d_inv[i]);
+            let (f_n, fx, fy) = (pn + splat(uv.n) * k, px + splat(uv.fx) * k, py + splat(uv.fy) * k);
+            // x_up^T f: rotated back, then the moment of the shifted force
+            let (c, sn) = (splat(x.c), splat(x.s));
+            let (gx, gy) = (c * fx - sn * fy, sn * fx + c * fy);
+            let q = &mut p[up];
+            q[0] += f_n + splat(x.r[0]) * gy - splat(x.r[1]) * gx;
+            q[1] += gx;
+            q[2] += gy;
+        }
+    }
+    acc[0] = [f64x4::ZERO; 3];
+    for i in 1..nb {
+        let (s, x, uv) = (joint[i].s(), x_up[i], u_vec[i]);
+        let [an, ax, ay] = acc[parent[i]];
+        // x_up a_p: the velocity of the point at the body's origin, then rotated
+        let (vx, vy) = (ax - an * splat(x.r[1]), ay + an * splat(x.r[0]));
+        let (c, sn) = (splat(x.c), splat(x.s));
+        let (wx, wy) = (c * vx + sn * vy, c * vy - sn * vx);
+        let xi = (u[i] - (splat(uv.n) * an + splat(uv.fx) * wx + splat(uv.fy) * wy)) * splat(d_inv[i]);
+        b[i - 1] = xi.to_array();
+        acc[i] = [an + splat(s.w) * xi, wx + splat(s.vx) * xi, wy + splat(s.vy) * xi];
+    }
 }
 
 #[cfg(test)]
@@ -318,7 +397,7 @@ mod tests {
     use super::*;
     use crate::builder::{JointSpec, ModelBuilder};
     use crate::spatial::Inertia;
-    use crate::{models, rnea};
+    use crate::{crba, models, rnea};
 
     /// A tree of every joint kind on rotated placements, in a numbering that is not
     /// depth-first (body 4 hangs on body 1 after body 3 on body 2).
