@@ -17,6 +17,7 @@ pub mod prelude {
     pub use planar_multibody::prelude::*;
 }
 
+pub mod atlas;
 pub mod cli;
 pub mod output;
 pub mod report;

@@ -23,6 +23,8 @@ enum Command {
     Dynamics(cli::dynamics::Args),
     /// Balance plant gains, controller gains and torques at one state.
     Balance(Box<cli::balance::Args>),
+    /// Balance-ability atlas: plant gains over poses and designs (or merge its shards).
+    Atlas(cli::atlas::Args),
 }
 
 fn main() -> ExitCode {
@@ -33,6 +35,7 @@ fn main() -> ExitCode {
         Some(Command::Inspect(a)) => cli::inspect::run(a).map_err(cli::Failure::from),
         Some(Command::Dynamics(a)) => cli::dynamics::run(a).map_err(cli::Failure::from),
         Some(Command::Balance(a)) => cli::balance::run(*a).map_err(cli::Failure::from),
+        Some(Command::Atlas(a)) => cli::atlas::run(a).map_err(cli::Failure::from),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -216,7 +216,7 @@ pub fn save_summary(s: &Summary, name: &str, path: &Path) -> Result<(), ReportEr
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSansMono.ttf");
 static FONT_ONCE: Once = Once::new();
 
-fn register_font() {
+pub(crate) fn register_font() {
     FONT_ONCE.call_once(|| {
         for style in [FontStyle::Normal, FontStyle::Bold] {
             // the embedded font is valid; a failure would only lose the text
@@ -245,7 +245,7 @@ const COLORS: [RGBColor; 6] = [
 /// scientific notation (so that the labels of a long run or of huge values do not overlap).
 /// `half_span` is half the axis's width: a value within its round-off (the tick at zero that
 /// the axis's steps reach as `-1.1e-16`, say) is labelled 0.
-fn tick(v: Real, half_span: Real) -> String {
+pub(crate) fn tick(v: Real, half_span: Real) -> String {
     let a = v.abs();
     if a <= 1e-12 * half_span.abs() {
         "0".into()

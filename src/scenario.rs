@@ -128,7 +128,7 @@ enum RawState {
 /// How a URDF is reduced to its plane (`multibody::urdf::LoadOptions`).
 #[derive(Deserialize, Debug, Default)]
 #[serde(deny_unknown_fields)]
-struct RawReduction {
+pub(crate) struct RawReduction {
     plane: Option<String>,
     #[serde(default)]
     lock_nonplanar: bool,
@@ -461,24 +461,27 @@ impl Scenario {
     }
 
     fn parse(text: &str, file: &str, base: &Path) -> Result<Self, ScenarioError> {
-        let raw: Raw = toml::from_str(text).map_err(|e| {
-            let message = e.message().trim().to_string();
-            let mut line = e.span().map_or(0, |s| line_of_offset(text, s.start));
-            // the parser's span of an unknown key in a table of an array of tables is the
-            // table's header; point at the key itself
-            if let Some(name) = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next())
-                && let Some(k) = text.lines().enumerate().skip(line.saturating_sub(1)).find_map(|(k, l)| {
-                    let rest = l.trim_start().strip_prefix(name)?;
-                    rest.trim_start().starts_with('=').then_some(k + 1)
-                })
-            {
-                line = k;
-            }
-            ScenarioError::Parse { file: file.to_string(), line, message }
-        })?;
+        let raw: Raw = toml::from_str(text).map_err(|e| parse_error(text, file, &e))?;
         let cx = Ctx { text, file, base };
         build(raw, &cx)
     }
+}
+
+/// The TOML parser's error as a [`ScenarioError::Parse`] at the line of the offending key.
+pub(crate) fn parse_error(text: &str, file: &str, e: &toml::de::Error) -> ScenarioError {
+    let message = e.message().trim().to_string();
+    let mut line = e.span().map_or(0, |s| line_of_offset(text, s.start));
+    // the parser's span of an unknown key in a table of an array of tables is the table's
+    // header; point at the key itself
+    if let Some(name) = message.strip_prefix("unknown field `").and_then(|m| m.split('`').next())
+        && let Some(k) = text.lines().enumerate().skip(line.saturating_sub(1)).find_map(|(k, l)| {
+            let rest = l.trim_start().strip_prefix(name)?;
+            rest.trim_start().starts_with('=').then_some(k + 1)
+        })
+    {
+        line = k;
+    }
+    ScenarioError::Parse { file: file.to_string(), line, message }
 }
 
 /// The largest scenario file read (a scenario is a few kilobytes; an endless source such as
@@ -486,7 +489,7 @@ impl Scenario {
 pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
 
 /// Reads a UTF-8 file through `take(cap + 1)`, so that an endless source stops at the cap.
-fn read_capped(path: &Path, cap: u64) -> Result<String, ScenarioError> {
+pub(crate) fn read_capped(path: &Path, cap: u64) -> Result<String, ScenarioError> {
     use std::io::Read;
     let io =
         |e: std::io::Error| ScenarioError::Io { path: path.display().to_string(), message: e.to_string() };
@@ -511,14 +514,14 @@ fn read_capped(path: &Path, cap: u64) -> Result<String, ScenarioError> {
     })
 }
 
-struct Ctx<'a> {
-    text: &'a str,
-    file: &'a str,
-    base: &'a Path,
+pub(crate) struct Ctx<'a> {
+    pub(crate) text: &'a str,
+    pub(crate) file: &'a str,
+    pub(crate) base: &'a Path,
 }
 
 impl Ctx<'_> {
-    fn invalid(&self, key: &str, reason: impl Into<String>) -> ScenarioError {
+    pub(crate) fn invalid(&self, key: &str, reason: impl Into<String>) -> ScenarioError {
         ScenarioError::Invalid {
             file: self.file.to_string(),
             key: key.to_string(),
@@ -535,7 +538,7 @@ fn line_of_offset(text: &str, offset: usize) -> usize {
 
 /// The line of a key path like `commands.y2.segment[1].end` (or of the nearest existing
 /// ancestor), from the TOML parser's spans; 0 if nothing matches.
-fn line_of_key(text: &str, key: &str) -> usize {
+pub(crate) fn line_of_key(text: &str, key: &str) -> usize {
     use toml::de::{DeTable, DeValue};
     let Ok(root) = DeTable::parse(text) else { return 0 };
     let mut best = 0;
@@ -893,7 +896,7 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     })
 }
 
-fn load_options(
+pub(crate) fn load_options(
     raw: Option<&RawReduction>,
     cx: &Ctx,
 ) -> Result<crate::multibody::urdf::LoadOptions, ScenarioError> {

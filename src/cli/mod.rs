@@ -1,6 +1,7 @@
 //! Subcommands of the `planar` binary, one module each, and what they share: the failure type
 //! and writing to stdout and stderr so that a closed pipe ends the program quietly.
 
+pub mod atlas;
 pub mod balance;
 pub mod dynamics;
 pub mod inspect;

@@ -16,6 +16,7 @@
 //! See `docs/balance.md` for the model in this crate's words and a worked example.
 #![warn(missing_docs)]
 
+pub mod atlas;
 pub mod commands;
 pub mod controller;
 pub mod error;
