@@ -14,6 +14,7 @@
 
 pub mod plot;
 pub mod spec;
+pub mod sweep;
 
 use crate::balance::atlas::{Atlas, Layout, Status, design_stats, pareto_front};
 use crate::multibody::Real;
@@ -303,4 +304,60 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<(AtlasSpec, Vec<std::path::Pa
     let rows: Vec<Real> = shards.into_iter().flat_map(|s| s.rows).collect();
     let written = write_outputs(&spec, Path::new(&spec_dir), &(0..spec.atlas.len()), &rows, out)?;
     Ok((spec, written))
+}
+
+/// The files a sweep owns in its output directory.
+pub const SWEEP_OUTPUT_NAMES: [&str; 3] = ["sweep.csv", "summary.json", "fall_map.png"];
+
+/// Writes a sweep's outputs into `dir`: `sweep.csv`, `summary.json` and `fall_map.png`.
+pub fn write_sweep(
+    spec: &sweep::SweepSpec,
+    rows: &[Vec<Real>],
+    dir: &Path,
+) -> Result<Vec<std::path::PathBuf>, String> {
+    let out = OutputDir::open(dir, &SWEEP_OUTPUT_NAMES).map_err(|e| e.to_string())?;
+    let mut written = Vec::new();
+    let mut f = out.file("sweep.csv").map_err(|e| e.to_string())?;
+    let mut names: Vec<String> = vec!["run".into()];
+    names.extend(spec.keys.iter().cloned());
+    names.extend(sweep::ROW_NAMES.iter().map(|s| s.to_string()));
+    let mut text = names.join(",") + "\n";
+    for (i, r) in rows.iter().enumerate() {
+        text.push_str(&i.to_string());
+        for v in r {
+            text.push_str(&format!(",{v}"));
+        }
+        text.push('\n');
+    }
+    f.writer().write_all(text.as_bytes()).map_err(|e| format!("{}: {e}", f.target().display()))?;
+    written.push(f.commit().map_err(|e| e.to_string())?);
+    let nk = spec.keys.len();
+    let fell = rows.iter().filter(|r| r[nk] != 0.0).count();
+    let first_fall = rows
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r[nk] != 0.0)
+        .map(|(i, r)| json!({"run": i, "fall_time": r[nk + 1]}))
+        .next();
+    let mut s = json!({
+        "name": spec.name,
+        "keys": spec.keys,
+        "values": spec.values,
+        "runs": rows.len(),
+        "fell": fell,
+        "balanced": rows.len() - fell,
+    });
+    if let Some(f) = first_fall {
+        s["first_fall"] = f;
+    }
+    let mut f = out.file("summary.json").map_err(|e| e.to_string())?;
+    let t = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
+    writeln!(f.writer(), "{t}").map_err(|e| format!("{}: {e}", f.target().display()))?;
+    written.push(f.commit().map_err(|e| e.to_string())?);
+    let sampling = spec.sampling();
+    let p = out
+        .write_with("fall_map.png", |path| plot::fall_map(&sampling, rows, path))
+        .map_err(|e| e.to_string())?;
+    written.push(p);
+    Ok(written)
 }

@@ -189,3 +189,56 @@ pub fn heat_map(atlas: &Atlas, rows: &[Real], quantity: Quantity, path: &Path) -
     root.present().map_err(|e| e.to_string())?;
     Ok(())
 }
+
+/// The fall / no-fall map of a sweep over its first two axes (one axis: a strip), the other
+/// axes at their first value; `rows` are the sweep's rows (axis values, then `fell`, ...).
+pub fn fall_map(sampling: &Sampling, rows: &[Vec<Real>], path: &Path) -> Result<(), String> {
+    register_font();
+    let axes = sampling.axes();
+    let two = axes.len() >= 2;
+    let drawn = if two { axes[0].count * axes[1].count } else { axes[0].count };
+    let nk = axes.len();
+    let (xa, xb) = (axes[0].lo, axes[0].hi);
+    let (ya, yb) = if two { (axes[1].lo, axes[1].hi) } else { (0.0, 0.0) };
+    let half =
+        |a: Real, b: Real, n: usize| if b > a && n > 1 { 0.5 * (b - a) / (n - 1) as Real } else { 0.5 };
+    let hx = half(xa, xb, axes[0].count);
+    let hy = if two { half(ya, yb, axes[1].count) } else { 0.5 };
+    let root = BitMapBackend::new(path, (640, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (map, legend) = root.split_horizontally(500);
+    let mut chart = ChartBuilder::on(&map)
+        .caption("fall / no fall", ("sans-serif", 16))
+        .margin(8)
+        .x_label_area_size(30)
+        .y_label_area_size(52)
+        .build_cartesian_2d((xa - hx)..(xb + hx), (ya - hy)..(yb + hy))
+        .map_err(|e| e.to_string())?;
+    let y_desc = if two { axes[1].joint.as_str() } else { "" };
+    chart
+        .configure_mesh()
+        .disable_mesh()
+        .x_desc(axes[0].joint.as_str())
+        .y_desc(y_desc)
+        .x_label_formatter(&|v| tick(*v, 0.5 * (xb - xa)))
+        .y_label_formatter(&|v| tick(*v, 0.5 * (yb - ya).max(1.0)))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    const FELL: RGBColor = RGBColor(214, 39, 40);
+    const KEPT: RGBColor = RGBColor(44, 160, 44);
+    chart
+        .draw_series(rows.iter().take(drawn).map(|r| {
+            let (x, y) = (r[0], if two { r[1] } else { 0.0 });
+            let fill = if r[nk] != 0.0 { FELL } else { KEPT };
+            Rectangle::new([(x - hx, y - hy), (x + hx, y + hy)], fill.filled())
+        }))
+        .map_err(|e| e.to_string())?;
+    let legend = legend.margin(40, 10, 10, 10);
+    for (k, (c, name)) in [(FELL, "fell"), (KEPT, "balanced")].iter().enumerate() {
+        let y = 20 + 28 * k as i32;
+        legend.draw(&Rectangle::new([(0, y), (18, y + 18)], c.filled())).map_err(|e| e.to_string())?;
+        legend.draw(&Text::new(*name, (24, y + 2), ("sans-serif", 13))).map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}

@@ -79,6 +79,12 @@ pub fn run(args: Args) -> super::CliResult {
         return Err("give an atlas spec file, or `merge DIR... --out DIR`".into());
     };
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
+    if std::fs::read_to_string(path).is_ok_and(|t| planar::atlas::sweep::is_sweep(&t)) {
+        if shard.is_some() {
+            return Err("--shard: a sweep runs whole (shard the atlas of poses only)".into());
+        }
+        return run_sweep(path, &args);
+    }
     let spec = AtlasSpec::from_file(path).map_err(|e| e.to_string())?;
     let dir = match (&args.out, &spec.dir) {
         (Some(d), _) => d.clone(),
@@ -122,6 +128,43 @@ pub fn run(args: Args) -> super::CliResult {
         spec.atlas.len(),
         range.len() as f64 / secs.max(1e-9)
     );
+    for p in written {
+        crate::say!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+fn run_sweep(path: &Path, args: &Args) -> super::CliResult {
+    let spec = planar::atlas::sweep::SweepSpec::from_file(path).map_err(|e| e.to_string())?;
+    let dir = match (&args.out, &spec.dir) {
+        (Some(d), _) => d.clone(),
+        (None, Some(d)) => d.clone(),
+        (None, None) => {
+            PathBuf::from("results").join(spec.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"))
+        }
+    };
+    check_dir(&dir).map_err(|e| e.to_string())?;
+    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = ProgressBar::new(spec.runs.len() as u64);
+        b.set_style(
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b.set_message("sweep");
+        b
+    });
+    let tick = |c: usize| {
+        if let Some(b) = &bar {
+            b.inc(c as u64);
+        }
+    };
+    let rows = planar::atlas::sweep::run_all(&spec, args.threads, &tick)?;
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let written = planar::atlas::write_sweep(&spec, &rows, &dir)?;
+    let fell = rows.iter().filter(|r| r[spec.keys.len()] != 0.0).count();
+    crate::say!("sweep `{}`: {} runs, {fell} fell", spec.name, rows.len());
     for p in written {
         crate::say!("wrote {}", p.display());
     }
