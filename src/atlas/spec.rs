@@ -310,7 +310,7 @@ fn build(raw: Raw, cx: &Ctx, text: &str) -> Result<AtlasSpec, ScenarioError> {
         if axes.iter().any(|b: &Axis| b.index == index) {
             return Err(cx.invalid(&format!("{key}.joint"), format!("`{}` is sampled twice", a.joint)));
         }
-        if !(a.lo.is_finite() && a.hi.is_finite() && a.lo <= a.hi) {
+        if !(a.lo.is_finite() && a.hi.is_finite() && a.lo <= a.hi && (a.hi - a.lo).is_finite()) {
             return Err(cx.invalid(&format!("{key}.hi"), "the bounds must be finite with lo <= hi"));
         }
         let count = match (s.kind, a.count) {

@@ -333,6 +333,11 @@ impl Atlas {
         let status = self.balance_and_gains(design, ws, row);
         row[Layout::STATUS] = status.code();
         row[Layout::Q..Layout::Q + lay.n].copy_from_slice(&ws.q);
+        // a state beyond what the model can be evaluated at keeps its indices and nothing else
+        if row.iter().any(|x| !x.is_finite()) {
+            row[Layout::STATUS..].fill(0.0);
+            row[Layout::STATUS] = Status::Failed.code();
+        }
     }
 
     fn balance_and_gains(&self, design: &Design, ws: &mut AtlasWorkspace, row: &mut [Real]) -> Status {
@@ -389,12 +394,6 @@ impl Atlas {
         let ground = Ground { height: g.support[1] };
         let low = nearest_to_ground(&design.geometry, gws.augmented_data(), &ground, &design.skip);
         row[lay.ground()] = if low.is_some_and(|(_, h)| h < -GROUND_TOLERANCE) { 1.0 } else { 0.0 };
-        if row.iter().any(|x| !x.is_finite()) {
-            let keep = [row[Layout::INDEX], row[Layout::DESIGN], row[Layout::POSE]];
-            row.fill(0.0);
-            row[..3].copy_from_slice(&keep);
-            return Status::Failed;
-        }
         status
     }
 

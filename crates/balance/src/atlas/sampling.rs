@@ -63,7 +63,7 @@ impl Sampling {
             return bad("no axes: name at least one joint to sample".into());
         }
         for a in axes {
-            if !(a.lo.is_finite() && a.hi.is_finite() && a.lo <= a.hi) {
+            if !(a.lo.is_finite() && a.hi.is_finite() && a.lo <= a.hi && (a.hi - a.lo).is_finite()) {
                 return bad(format!("axis `{}`: bounds must be finite with lo <= hi", a.joint));
             }
         }
