@@ -55,3 +55,34 @@ fn looped_controller_step_allocates_nothing() {
     let after = count();
     assert_eq!(after - before, 0, "the looped controller step allocated {} times", after - before);
 }
+
+#[test]
+fn atlas_sample_allocates_nothing() {
+    use planar_balance::atlas::{Atlas, AtlasWorkspace, Axis, Design, Sampling, design_model};
+    let model = models::triple_pendulum();
+    let heavy = design_model(&model, &[0.5, 1.0, 2.0], &[1.0], 1.2).unwrap();
+    let designs = vec![
+        Design::new("identity", BalanceSystem::with_identity(&model, "q1").unwrap()),
+        Design::new(
+            "heavy",
+            BalanceSystem::new(&heavy, "q1", Mapping::balance_direction(&[1.0, -1.0]).unwrap()).unwrap(),
+        ),
+    ];
+    let axes = vec![
+        Axis { joint: "q2".into(), index: 1, lo: -2.0, hi: 2.0, count: 7 },
+        Axis { joint: "q3".into(), index: 2, lo: -2.0, hi: 2.0, count: 5 },
+    ];
+    for sampling in [Sampling::Grid { axes: axes.clone() }, Sampling::Halton { axes, count: 40, seed: 9 }] {
+        let atlas = Atlas::new(designs.clone(), sampling, vec![0.0; 3], 0.01).unwrap();
+        let mut ws = AtlasWorkspace::new(&atlas);
+        let mut row = vec![0.0; atlas.layout().width()];
+        atlas.evaluate(&mut ws, 0, &mut row);
+        let before = count();
+        for i in 0..atlas.len() {
+            atlas.evaluate(&mut ws, i, &mut row);
+        }
+        let after = count();
+        assert_eq!(after - before, 0, "atlas samples allocated {} times", after - before);
+        assert!(row.iter().all(|x| x.is_finite()));
+    }
+}
