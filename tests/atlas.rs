@@ -268,7 +268,7 @@ fn shards_merge_to_the_one_shot_run_bit_for_bit() {
         let b = std::fs::read(merged.join(f)).unwrap();
         assert!(a == b, "{f} differs");
     }
-    for f in ["tc.png", "gv_y2.png", "bad_poses.png"] {
+    for f in ["tc.png", "gv_y2.png", "bad_poses.png", "pareto.png"] {
         assert!(merged.join(f).is_file() && one.join(f).is_file(), "{f}");
         assert!(!shards[0].join(f).exists(), "a shard draws no maps");
     }

@@ -26,7 +26,8 @@ use std::ops::Range;
 use std::path::Path;
 
 /// The files an atlas run owns in its output directory.
-pub const OUTPUT_NAMES: [&str; 5] = ["atlas.csv", "summary.json", "tc.png", "gv_y2.png", "bad_poses.png"];
+pub const OUTPUT_NAMES: [&str; 6] =
+    ["atlas.csv", "summary.json", "tc.png", "gv_y2.png", "bad_poses.png", "pareto.png"];
 
 /// The 64-bit FNV-1a hash of a text (the shards of one spec carry the same).
 pub fn fnv1a(text: &str) -> u64 {
@@ -173,13 +174,10 @@ pub fn summary(spec: &AtlasSpec, spec_dir: &Path, range: &Range<usize>, rows: &[
                 })
             })
             .collect();
-        // larger median |Gv(y2)|, larger median Tc (slower toppling) and smaller mass are better
-        let objectives: Vec<Vec<Real>> = stats
-            .iter()
-            .map(|s| vec![s.gv_y2.median, s.tc.median, -atlas.designs()[s.design].mass()])
+        let front: Vec<String> = pareto_front(&pareto_objectives(atlas, &stats))
+            .into_iter()
+            .map(|i| atlas.designs()[i].name.clone())
             .collect();
-        let front: Vec<String> =
-            pareto_front(&objectives).into_iter().map(|i| atlas.designs()[i].name.clone()).collect();
         v["design_stats"] = json!(per);
         v["pareto"] =
             json!({"objectives": ["max median |Gv(y2)|", "max median Tc", "min mass"], "designs": front});
@@ -214,8 +212,23 @@ pub fn write_outputs(
                 .map_err(|e| e.to_string())?;
             written.push(p);
         }
+        let atlas = &spec.atlas;
+        let stats = design_stats(atlas.layout(), rows, atlas.designs().len(), atlas.poses());
+        let names: Vec<String> = atlas.designs().iter().map(|d| d.name.clone()).collect();
+        let points: Vec<(Real, Real)> = stats.iter().map(|s| (s.gv_y2.median, s.tc.median)).collect();
+        let front = pareto_front(&pareto_objectives(atlas, &stats));
+        let p = out
+            .write_with("pareto.png", |path| plot::pareto_view(&names, &points, &front, path))
+            .map_err(|e| e.to_string())?;
+        written.push(p);
     }
     Ok(written)
+}
+
+/// The objectives of the Pareto set, larger is better: median |Gv(y2)|, median Tc (slower
+/// toppling), minus the mass.
+fn pareto_objectives(atlas: &Atlas, stats: &[crate::balance::atlas::DesignStats]) -> Vec<Vec<Real>> {
+    stats.iter().map(|s| vec![s.gv_y2.median, s.tc.median, -atlas.designs()[s.design].mass()]).collect()
 }
 
 /// One shard's directory, read back.

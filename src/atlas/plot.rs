@@ -26,6 +26,9 @@ pub enum Quantity {
 pub const MAPS: [(&str, Quantity); 3] =
     [("tc.png", Quantity::Tc), ("gv_y2.png", Quantity::GvY2), ("bad_poses.png", Quantity::BadPoses)];
 
+/// The most designs drawn side by side (the first ones; the CSV has them all).
+pub const MAX_PANELS: usize = 8;
+
 const GREY: RGBColor = RGBColor(190, 190, 190);
 
 /// The mask's classes, their colours and names.
@@ -90,7 +93,8 @@ pub fn heat_map(atlas: &Atlas, rows: &[Real], quantity: Quantity, path: &Path) -
             cells.push(Cell { panel, x, y, v: value(lay, r, quantity) });
         }
     }
-    let panels = if two { designs.len() } else { 1 };
+    let panels = if two { designs.len().min(MAX_PANELS) } else { 1 };
+    cells.retain(|c| c.panel < panels);
     let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
     for c in cells.iter().filter_map(|c| c.v) {
         lo = lo.min(c);
@@ -174,6 +178,7 @@ pub fn heat_map(atlas: &Atlas, rows: &[Real], quantity: Quantity, path: &Path) -
             .configure_mesh()
             .disable_mesh()
             .disable_x_axis()
+            .y_label_style(("sans-serif", 12))
             .y_label_formatter(&|v| tick(*v, 0.5 * (hi - lo)))
             .draw()
             .map_err(|e| e.to_string())?;
@@ -238,6 +243,60 @@ pub fn fall_map(sampling: &Sampling, rows: &[Vec<Real>], path: &Path) -> Result<
         let y = 20 + 28 * k as i32;
         legend.draw(&Rectangle::new([(0, y), (18, y + 18)], c.filled())).map_err(|e| e.to_string())?;
         legend.draw(&Text::new(*name, (24, y + 2), ("sans-serif", 13))).map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())?;
+    Ok(())
+}
+
+/// The designs' Pareto view: median |Gv(y2)| against median Tc, one labelled point per design,
+/// the Pareto set (`front`, design indices) in red.
+pub fn pareto_view(
+    names: &[String],
+    points: &[(Real, Real)],
+    front: &[usize],
+    path: &Path,
+) -> Result<(), String> {
+    register_font();
+    let (mut xa, mut xb, mut ya, mut yb) =
+        (Real::INFINITY, Real::NEG_INFINITY, Real::INFINITY, Real::NEG_INFINITY);
+    for &(x, y) in points {
+        xa = xa.min(x);
+        xb = xb.max(x);
+        ya = ya.min(y);
+        yb = yb.max(y);
+    }
+    if !(xa.is_finite() && ya.is_finite()) {
+        (xa, xb, ya, yb) = (0.0, 1.0, 0.0, 1.0);
+    }
+    let pad = |a: Real, b: Real| {
+        let h = (0.15 * (b - a)).max(1e-6 * a.abs().max(1e-3));
+        (a - h, b + h)
+    };
+    let ((xa, xb), (ya, yb)) = (pad(xa, xb), pad(ya, yb));
+    let root = BitMapBackend::new(path, (640, 480)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("designs: median |Gv(y2)| and median Tc (Pareto set in red)", ("sans-serif", 15))
+        .margin(12)
+        .x_label_area_size(34)
+        .y_label_area_size(56)
+        .build_cartesian_2d(xa..xb, ya..yb)
+        .map_err(|e| e.to_string())?;
+    chart
+        .configure_mesh()
+        .x_desc("median |Gv(y2)| (m/rad)")
+        .y_desc("median Tc (s)")
+        .x_label_formatter(&|v| tick(*v, 0.5 * (xb - xa)))
+        .y_label_formatter(&|v| tick(*v, 0.5 * (yb - ya)))
+        .light_line_style(RGBColor(240, 240, 240))
+        .draw()
+        .map_err(|e| e.to_string())?;
+    for (k, (&(x, y), name)) in points.iter().zip(names).enumerate() {
+        let c = if front.contains(&k) { RGBColor(214, 39, 40) } else { RGBColor(100, 100, 100) };
+        chart.draw_series(std::iter::once(Circle::new((x, y), 5, c.filled()))).map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(Text::new(name.clone(), (x, y), ("sans-serif", 13))))
+            .map_err(|e| e.to_string())?;
     }
     root.present().map_err(|e| e.to_string())?;
     Ok(())

@@ -349,7 +349,8 @@ fn build(raw: Raw, cx: &Ctx, text: &str) -> Result<AtlasSpec, ScenarioError> {
     }
     // designs
     let make = |name: &str, sys: BalanceSystem| match &geometry {
-        Some(g) => Design::with_geometry(name, sys, g),
+        // links without shapes take part through their skeleton
+        Some(g) => Design::with_geometry(name, sys, &g.for_contact(&model, 0.0)),
         None => Design::new(name, sys),
     };
     let mut designs = Vec::new();

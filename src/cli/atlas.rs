@@ -52,6 +52,9 @@ pub enum Merge {
     },
 }
 
+/// The most memory a run's rows may take (bytes); a larger atlas runs in shards.
+pub const MAX_ROWS_BYTES: f64 = 4e9;
+
 /// `K/N` with `1 <= K <= N`.
 fn parse_shard(s: &str) -> Result<(usize, usize), String> {
     let bad = || format!("--shard: expected K/N with 1 <= K <= N, got `{s}`");
@@ -96,6 +99,15 @@ pub fn run(args: Args) -> super::CliResult {
     check_dir(&dir).map_err(|e| e.to_string())?;
     let (k, n) = shard.unwrap_or((1, 1));
     let range = spec.atlas.shard(k, n).map_err(|e| e.to_string())?;
+    let bytes = range.len() as f64 * spec.atlas.layout().width() as f64 * 8.0;
+    if bytes > MAX_ROWS_BYTES {
+        return Err(format!(
+            "{} samples hold {:.1} GB of rows; at most {:.0} GB a run: split it with --shard K/N",
+            range.len(),
+            bytes / 1e9,
+            MAX_ROWS_BYTES / 1e9
+        ));
+    }
     // the spec's directory, absolute, so that a merge elsewhere finds its relative paths
     let spec_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let spec_dir = std::fs::canonicalize(spec_dir).unwrap_or_else(|_| spec_dir.to_path_buf());
