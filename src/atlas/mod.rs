@@ -57,28 +57,39 @@ pub fn run_rows(
 /// Writes the CSV of `rows` (of `atlas`, in index order): the status and the best joint by
 /// name, every other value as a number.
 pub fn write_csv<W: Write>(atlas: &Atlas, rows: &[Real], mut w: W) -> std::io::Result<()> {
+    use rayon::prelude::*;
     let lay = atlas.layout();
     let names = atlas.column_names();
     writeln!(w, "{}", names.join(","))?;
     let joints = atlas.designs()[0].system.model().joint_names_in_order();
-    let mut line = String::new();
-    for r in rows.chunks(lay.width()) {
-        line.clear();
-        for (c, v) in r.iter().enumerate() {
-            if c > 0 {
-                line.push(',');
+    // formatting the numbers costs more than computing them: blocks of rows are formatted on
+    // rayon's threads and written in order
+    const BLOCK: usize = 4096;
+    let format = |block: &[Real]| {
+        use std::fmt::Write as _;
+        let mut text = String::with_capacity(block.len() * 20);
+        for r in block.chunks(lay.width()) {
+            for (c, v) in r.iter().enumerate() {
+                if c > 0 {
+                    text.push(',');
+                }
+                if c == Layout::STATUS {
+                    text.push_str(Status::from_code(*v).unwrap_or(Status::Failed).name());
+                } else if c == lay.best_joint() {
+                    text.push_str(&joints[1 + *v as usize]);
+                } else {
+                    let _ = write!(text, "{v}");
+                }
             }
-            use std::fmt::Write as _;
-            if c == Layout::STATUS {
-                line.push_str(Status::from_code(*v).unwrap_or(Status::Failed).name());
-            } else if c == lay.best_joint() {
-                line.push_str(&joints[1 + *v as usize]);
-            } else {
-                let _ = write!(line, "{v}");
-            }
+            text.push('\n');
         }
-        line.push('\n');
-        w.write_all(line.as_bytes())?;
+        text
+    };
+    for group in rows.chunks(64 * BLOCK * lay.width()) {
+        let texts: Vec<String> = group.par_chunks(BLOCK * lay.width()).map(format).collect();
+        for t in texts {
+            w.write_all(t.as_bytes())?;
+        }
     }
     Ok(())
 }

@@ -146,7 +146,25 @@ pub fn grid_value(a: &Axis, j: usize) -> Real {
 }
 
 /// The radical inverse of `n` in base `b`: the digits of `n` mirrored about the point, in [0, 1).
-pub fn radical_inverse(mut n: u64, b: u64) -> Real {
+pub fn radical_inverse(n: u64, b: u64) -> Real {
+    // a constant base turns the divisions into multiplications; base 2 is a bit reversal
+    match b {
+        2 => (n.reverse_bits() >> 11) as Real * (1.0 / (1u64 << 53) as Real),
+        3 => radical_inverse_in::<3>(n),
+        5 => radical_inverse_in::<5>(n),
+        7 => radical_inverse_in::<7>(n),
+        11 => radical_inverse_in::<11>(n),
+        13 => radical_inverse_in::<13>(n),
+        _ => radical_inverse_general(n, b),
+    }
+}
+
+fn radical_inverse_in<const B: u64>(n: u64) -> Real {
+    radical_inverse_general(n, B)
+}
+
+#[inline(always)]
+fn radical_inverse_general(mut n: u64, b: u64) -> Real {
     let inv = 1.0 / b as Real;
     let mut f = inv;
     let mut r = 0.0;
@@ -175,6 +193,13 @@ mod tests {
         assert_eq!(radical_inverse(6, 2), 0.375);
         // base 3: 5 = 12 (base 3) -> 0.21 (base 3) = 2/3 + 1/9
         assert!((radical_inverse(5, 3) - (2.0 / 3.0 + 1.0 / 9.0)).abs() < 1e-15);
+        // the bit reversal of base 2 and the digit loop agree on the first 2^53 points
+        for n in [1u64, 2, 3, 1000, 123_456_789, (1 << 53) - 1] {
+            assert_eq!(radical_inverse(n, 2), radical_inverse_general(n, 2), "{n}");
+        }
+        for b in [3, 5, 7, 11, 13, 17] {
+            assert_eq!(radical_inverse(98_765, b), radical_inverse_general(98_765, b));
+        }
     }
 
     #[test]
