@@ -70,7 +70,9 @@ fn rows_agree_with_planar_balance_at_the_same_state() {
     let rows = all_rows(&spec);
     let mut checked = 0;
     // designs 0 and 1 are the built-in triple pendulum with two G's: `planar balance` can run them
-    for r in rows.chunks(lay.width()).filter(|r| r[Layout::DESIGN] < 2.0 && r[Layout::POSE] as usize % 3 == 0)
+    for r in rows
+        .chunks(lay.width())
+        .filter(|r| r[Layout::DESIGN] < 2.0 && (r[Layout::POSE] as usize).is_multiple_of(3))
     {
         assert_eq!(Status::from_code(r[Layout::STATUS]), Some(Status::Ok));
         let q = csv_list(&r[Layout::Q..Layout::Q + 3]);

@@ -310,7 +310,7 @@ impl Atlas {
         let model = self.designs[0].system.model();
         let joints = model.joint_names_in_order();
         let actuated: Vec<String> = joints[1..].to_vec();
-        self.layout.names(&joints, &actuated)
+        self.layout.names(joints, &actuated)
     }
 
     /// Evaluates sample `i` into `row` ([`Layout::width`] values).
