@@ -371,3 +371,27 @@ fn the_shipped_spec_parses_with_four_designs_of_equal_mass() {
         assert!((d.mass() - 1.5).abs() < 1e-12, "{}: {}", d.name, d.mass());
     }
 }
+
+#[test]
+fn a_urdf_robot_maps_like_the_built_in_one() {
+    // the URDF triple pendulum's joint axes are mirrored (+y): its angles are the built-in
+    // model's negated, and a mirrored pose has the same Tc, |Gv| and c_y
+    let urdf = SMALL.replace(
+        "model = \"triple-pendulum\"",
+        "urdf = \"tests/data/triple_pendulum_pos_y.urdf\"\nsupport = \"q1\"",
+    );
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let u = AtlasSpec::parse(&urdf, "u.toml", dir).unwrap();
+    let b = small();
+    let lay = b.atlas.layout();
+    assert_eq!(u.atlas.layout(), lay);
+    let (ru, rb) = (all_rows(&u), all_rows(&b));
+    for (x, y) in ru.chunks(lay.width()).zip(rb.chunks(lay.width())) {
+        assert_eq!(Status::from_code(x[Layout::STATUS]), Some(Status::Ok));
+        let close = |a: f64, b: f64| assert!((a - b).abs() <= 1e-12 * (1.0 + b.abs()), "{a} {b}");
+        close(x[lay.tc()], y[lay.tc()]);
+        close(x[lay.cy()], y[lay.cy()]);
+        close(x[lay.gv()].abs(), y[lay.gv()].abs());
+        assert!(x[lay.cx()].abs() <= 1e-12);
+    }
+}

@@ -15,7 +15,11 @@ fn every_example_scenario_parses() {
     let mut n = 0;
     for entry in std::fs::read_dir(dir).unwrap() {
         let p = entry.unwrap().path();
-        if p.extension().is_some_and(|e| e == "toml") {
+        // atlas specs (`*atlas*.toml`) are read by `planar atlas`
+        let atlas = p.file_name().is_some_and(|f| f.to_string_lossy().contains("atlas"));
+        if p.extension().is_some_and(|e| e == "toml") && atlas {
+            planar::atlas::spec::AtlasSpec::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+        } else if p.extension().is_some_and(|e| e == "toml") {
             Scenario::from_file(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
             n += 1;
         }
