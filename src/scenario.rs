@@ -538,7 +538,7 @@ fn line_of_offset(text: &str, offset: usize) -> usize {
 
 /// The line of a key path like `commands.y2.segment[1].end` (or of the nearest existing
 /// ancestor), from the TOML parser's spans; 0 if nothing matches.
-pub(crate) fn line_of_key(text: &str, key: &str) -> usize {
+fn line_of_key(text: &str, key: &str) -> usize {
     use toml::de::{DeTable, DeValue};
     let Ok(root) = DeTable::parse(text) else { return 0 };
     let mut best = 0;

@@ -95,13 +95,16 @@ pub fn heat_map(atlas: &Atlas, rows: &[Real], quantity: Quantity, path: &Path) -
     }
     let panels = if two { designs.len().min(MAX_PANELS) } else { 1 };
     cells.retain(|c| c.panel < panels);
-    let (mut lo, mut hi) = (Real::INFINITY, Real::NEG_INFINITY);
-    for c in cells.iter().filter_map(|c| c.v) {
-        lo = lo.min(c);
-        hi = hi.max(c);
-    }
-    if !lo.is_finite() {
-        (lo, hi) = (0.0, 1.0);
+    // the colour scale spans the 1st to 99th percentile, so that a few poses near c_y = 0
+    // (where Tc grows without bound) do not wash out the rest; the ends take the outliers
+    let mut sorted: Vec<Real> = cells.iter().filter_map(|c| c.v).collect();
+    sorted.sort_by(Real::total_cmp);
+    let (mut lo, mut hi) = match sorted.len() {
+        0 => (0.0, 1.0),
+        k => (sorted[k / 100], sorted[k - 1 - k / 100]),
+    };
+    if quantity == Quantity::BadPoses {
+        (lo, hi) = (0.0, 3.0);
     }
     if hi <= lo {
         hi = lo + 1e-9_f64.max(1e-9 * lo.abs());
@@ -170,7 +173,7 @@ pub fn heat_map(atlas: &Atlas, rows: &[Real], quantity: Quantity, path: &Path) -
         }
     } else {
         let mut chart = ChartBuilder::on(&bar)
-            .caption(format!("{title} ({unit})"), ("sans-serif", 14))
+            .caption(format!("{title} ({unit}), 1-99 %"), ("sans-serif", 13))
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..1.0, lo..hi)
             .map_err(|e| e.to_string())?;
