@@ -93,3 +93,40 @@ fn the_sweep_cli_writes_its_rows_and_map() {
     assert!(out.join("fall_map.png").is_file());
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_shards_merge_to_the_one_shot_run() {
+    let dir = std::env::temp_dir().join(format!("planar-sweep-shards-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("d.toml");
+    let text = GV.replace("gv_near_zero.toml", &format!("{SCENARIOS}/gv_near_zero.toml")).replace(
+        "values = [0.5, 3.0]",
+        "values = [0.5, 3.0]\n[[sweep.axis]]\nkey = \"simulation.duration\"\nvalues = [0.3, 3.0]",
+    );
+    std::fs::write(&spec, text).unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_planar")).arg("atlas").args(args).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let p = |name: &str| dir.join(name).display().to_string();
+    let s = spec.to_str().unwrap();
+    run(&[s, "--out", &p("one"), "--threads", "2"]);
+    run(&[s, "--out", &p("a"), "--shard", "1/3", "--threads", "1"]);
+    run(&[s, "--out", &p("b"), "--shard", "2/3", "--threads", "2"]);
+    run(&[s, "--out", &p("c"), "--shard", "3/3", "--threads", "1"]);
+    run(&["merge", &p("c"), &p("a"), &p("b"), "--out", &p("merged")]);
+    for f in ["sweep.csv", "summary.json"] {
+        assert!(
+            std::fs::read(dir.join("one").join(f)).unwrap()
+                == std::fs::read(dir.join("merged").join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    assert!(dir.join("merged/fall_map.png").is_file() && !dir.join("a/fall_map.png").exists());
+    // four runs: only the ramp to 3.0 over the whole 3 s falls (at 2.73 s)
+    let csv = std::fs::read_to_string(dir.join("one/sweep.csv")).unwrap();
+    let fell: Vec<&str> = csv.lines().skip(1).map(|l| l.split(',').nth(3).unwrap()).collect();
+    assert_eq!(fell, ["0", "0", "0", "1"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -249,14 +249,22 @@ struct Shard {
     rows: Vec<Real>,
 }
 
-/// Merges the shard directories `dirs` of one spec into `out`: the same files as a one-shot
-/// run of the spec. Fails (creating nothing) when the shards come from different specs, overlap
+/// Merges the shard directories `dirs` of one spec (an atlas or a sweep) into `out`: the same
+/// files as a one-shot run of the spec. Fails (creating nothing) when the shards come from different specs, overlap
 /// or leave samples out.
-pub fn merge(dirs: &[&Path], out: &Path) -> Result<(AtlasSpec, Vec<std::path::PathBuf>), String> {
+pub fn merge(dirs: &[&Path], out: &Path) -> Result<MergeResult, String> {
     if dirs.is_empty() {
         return Err("name the shard directories to merge".into());
     }
     crate::output::check_dir(out).map_err(|e| e.to_string())?;
+    let first = dirs[0].join("summary.json");
+    let kind = std::fs::read_to_string(&first)
+        .ok()
+        .and_then(|t| serde_json::from_str::<Value>(&t).ok())
+        .and_then(|v| v["kind"].as_str().map(String::from));
+    if kind.as_deref() == Some("sweep") {
+        return merge_sweep(dirs, out).map(MergeResult::Sweep);
+    }
     let mut spec: Option<(AtlasSpec, String, String)> = None;
     let mut shards = Vec::new();
     for d in dirs {
@@ -327,26 +335,35 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<(AtlasSpec, Vec<std::path::Pa
     }
     let rows: Vec<Real> = shards.into_iter().flat_map(|s| s.rows).collect();
     let written = write_outputs(&spec, Path::new(&spec_dir), &(0..spec.atlas.len()), &rows, out)?;
-    Ok((spec, written))
+    Ok(MergeResult::Atlas(Box::new(spec), written))
+}
+
+/// What a merge wrote.
+#[derive(Debug)]
+pub enum MergeResult {
+    /// An atlas of poses: its spec and files.
+    Atlas(Box<AtlasSpec>, Vec<std::path::PathBuf>),
+    /// A sweep's files.
+    Sweep(Vec<std::path::PathBuf>),
 }
 
 /// The files a sweep owns in its output directory.
 pub const SWEEP_OUTPUT_NAMES: [&str; 3] = ["sweep.csv", "summary.json", "fall_map.png"];
 
-/// Writes a sweep's outputs into `dir`: `sweep.csv`, `summary.json` and `fall_map.png`.
+/// Writes a sweep's outputs for the runs `range` into `dir`: `sweep.csv` and `summary.json`,
+/// and for the whole sweep `fall_map.png`.
 pub fn write_sweep(
     spec: &sweep::SweepSpec,
+    spec_dir: &Path,
+    range: &Range<usize>,
     rows: &[Vec<Real>],
     dir: &Path,
 ) -> Result<Vec<std::path::PathBuf>, String> {
     let out = OutputDir::open(dir, &SWEEP_OUTPUT_NAMES).map_err(|e| e.to_string())?;
     let mut written = Vec::new();
     let mut f = out.file("sweep.csv").map_err(|e| e.to_string())?;
-    let mut names: Vec<String> = vec!["run".into()];
-    names.extend(spec.keys.iter().cloned());
-    names.extend(sweep::ROW_NAMES.iter().map(|s| s.to_string()));
-    let mut text = names.join(",") + "\n";
-    for (i, r) in rows.iter().enumerate() {
+    let mut text = sweep_header(spec) + "\n";
+    for (i, r) in range.clone().zip(rows) {
         text.push_str(&i.to_string());
         for v in r {
             text.push_str(&format!(",{v}"));
@@ -357,17 +374,22 @@ pub fn write_sweep(
     written.push(f.commit().map_err(|e| e.to_string())?);
     let nk = spec.keys.len();
     let fell = rows.iter().filter(|r| r[nk] != 0.0).count();
-    let first_fall = rows
-        .iter()
-        .enumerate()
+    let first_fall = range
+        .clone()
+        .zip(rows)
         .filter(|(_, r)| r[nk] != 0.0)
         .map(|(i, r)| json!({"run": i, "fall_time": r[nk + 1]}))
         .next();
     let mut s = json!({
+        "kind": "sweep",
         "name": spec.name,
+        "spec_hash": format!("{:016x}", fnv1a(&spec.text)),
+        "spec_text": spec.text,
+        "spec_dir": spec_dir.display().to_string(),
         "keys": spec.keys,
         "values": spec.values,
-        "runs": rows.len(),
+        "runs": spec.runs.len(),
+        "range": [range.start, range.end],
         "fell": fell,
         "balanced": rows.len() - fell,
     });
@@ -378,10 +400,95 @@ pub fn write_sweep(
     let t = serde_json::to_string_pretty(&s).map_err(|e| e.to_string())?;
     writeln!(f.writer(), "{t}").map_err(|e| format!("{}: {e}", f.target().display()))?;
     written.push(f.commit().map_err(|e| e.to_string())?);
-    let sampling = spec.sampling();
-    let p = out
-        .write_with("fall_map.png", |path| plot::fall_map(&sampling, rows, path))
-        .map_err(|e| e.to_string())?;
-    written.push(p);
+    if range.start == 0 && range.end == spec.runs.len() {
+        let sampling = spec.sampling();
+        let p = out
+            .write_with("fall_map.png", |path| plot::fall_map(&sampling, rows, path))
+            .map_err(|e| e.to_string())?;
+        written.push(p);
+    }
     Ok(written)
+}
+
+fn sweep_header(spec: &sweep::SweepSpec) -> String {
+    let mut names: Vec<String> = vec!["run".into()];
+    names.extend(spec.keys.iter().cloned());
+    names.extend(sweep::ROW_NAMES.iter().map(|s| s.to_string()));
+    names.join(",")
+}
+
+/// Merges the shard directories of one sweep (see [`merge`]): the same files as a one-shot run.
+fn merge_sweep(dirs: &[&Path], out: &Path) -> Result<Vec<std::path::PathBuf>, String> {
+    let mut spec: Option<(sweep::SweepSpec, String, String)> = None;
+    let mut shards: Vec<(String, Range<usize>, Vec<Vec<Real>>)> = Vec::new();
+    for d in dirs {
+        let read = |name: &str| {
+            let p = d.join(name);
+            std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))
+        };
+        let sp = d.join("summary.json").display().to_string();
+        let s: Value = serde_json::from_str(&read("summary.json")?).map_err(|e| format!("{sp}: {e}"))?;
+        let text = s["spec_text"].as_str().ok_or_else(|| format!("{sp}: no `spec_text`"))?;
+        let hash = s["spec_hash"].as_str().unwrap_or("").to_string();
+        let spec_dir = s["spec_dir"].as_str().unwrap_or("").to_string();
+        let range = s["range"]
+            .as_array()
+            .and_then(|a| Some(a.first()?.as_u64()? as usize..a.get(1)?.as_u64()? as usize))
+            .ok_or_else(|| format!("{sp}: `range` is not [start, end]"))?;
+        match &spec {
+            None => {
+                let sw =
+                    sweep::SweepSpec::parse(text, &sp, Path::new(&spec_dir)).map_err(|e| e.to_string())?;
+                if format!("{:016x}", fnv1a(&sw.text)) != hash {
+                    return Err(format!("{sp}: `spec_hash` is not the hash of `spec_text`"));
+                }
+                spec = Some((sw, hash, spec_dir));
+            }
+            Some((_, h, _)) if *h != hash => {
+                return Err(format!("{}: a shard of another spec (hash {hash}, expected {h})", d.display()));
+            }
+            Some(_) => {}
+        }
+        let sw = &spec.as_ref().expect("set").0;
+        let csv = d.join("sweep.csv").display().to_string();
+        let body = read("sweep.csv")?;
+        let mut lines = body.lines();
+        if lines.next() != Some(sweep_header(sw).as_str()) {
+            return Err(format!("{csv}: line 1: the header is not this sweep's columns"));
+        }
+        let mut rows = Vec::new();
+        for (k, l) in lines.enumerate() {
+            let v: Vec<Real> = l
+                .split(',')
+                .map(|f| f.parse::<Real>().ok().filter(|x| x.is_finite()))
+                .collect::<Option<_>>()
+                .ok_or_else(|| format!("{csv}: line {}: not finite numbers", k + 2))?;
+            if v.len() != 1 + sw.keys.len() + sweep::ROW_NAMES.len() || v[0] != (range.start + k) as Real {
+                return Err(format!("{csv}: line {}: not run {} of this sweep", k + 2, range.start + k));
+            }
+            rows.push(v[1..].to_vec());
+        }
+        if range.end > sw.runs.len() || rows.len() != range.len() {
+            return Err(format!("{csv}: {} rows for the range {range:?}", rows.len()));
+        }
+        shards.push((d.display().to_string(), range, rows));
+    }
+    let (sw, _, spec_dir) = spec.expect("at least one shard");
+    shards.sort_by_key(|s| s.1.start);
+    let mut next = 0;
+    for (dir, r, _) in &shards {
+        if r.start != next {
+            return Err(if r.start < next {
+                format!("{dir}: runs {r:?} overlap another shard's")
+            } else {
+                format!("runs {next}..{} are in no shard", r.start)
+            });
+        }
+        next = r.end;
+    }
+    if next != sw.runs.len() {
+        return Err(format!("runs {next}..{} are in no shard", sw.runs.len()));
+    }
+    let rows: Vec<Vec<Real>> = shards.into_iter().flat_map(|s| s.2).collect();
+    write_sweep(&sw, Path::new(&spec_dir), &(0..sw.runs.len()), &rows, out)
 }

@@ -20,7 +20,8 @@
 //!    by the scenario parser, so a value it refuses is an error naming the sweep axis, the
 //!    scenario's key and the point, before any run starts;
 //! 2. the runs go over rayon's threads without a trace in memory and without the comparison
-//!    run; run `i` is the grid point `i` (the first axis fastest), whatever the thread count;
+//!    run; run `i` is the grid point `i` (the first axis fastest), whatever the thread count, so
+//!    a sweep shards and merges as an atlas does;
 //! 3. `sweep.csv`: the axis values, `fell`, `fall_time` (the duration when it did not fall),
 //!    `max_tracking_error`, `peak_torque`, `peak_friction`, `gv_min_abs`; `summary.json`;
 //!    `fall_map.png`.
@@ -86,6 +87,8 @@ pub struct SweepSpec {
     pub runs: Vec<ExperimentSpec>,
     /// Output directory.
     pub dir: Option<PathBuf>,
+    /// The spec's text, which the shards of one sweep share (their summaries carry its hash).
+    pub text: String,
 }
 
 /// Whether a spec text is a sweep (it has a `[scenario]` table).
@@ -192,6 +195,7 @@ impl SweepSpec {
             values,
             runs,
             dir: raw.output.dir,
+            text: text.to_string(),
         })
     }
 
@@ -288,17 +292,18 @@ pub fn run_point(spec: &SweepSpec, i: usize) -> Result<[Real; 6], String> {
     Ok(row.map(|x| if x.is_finite() { x } else { 0.0 }))
 }
 
-/// Runs every point on rayon's threads (`threads`, 0 for all cores): rows of the axis values
-/// and [`ROW_NAMES`].
-pub fn run_all(
+/// Runs the points `range` on rayon's threads (`threads`, 0 for all cores): rows of the axis
+/// values and [`ROW_NAMES`].
+pub fn run_range(
     spec: &SweepSpec,
+    range: std::ops::Range<usize>,
     threads: usize,
     progress: &(dyn Fn(usize) + Sync),
 ) -> Result<Vec<Vec<Real>>, String> {
     use rayon::prelude::*;
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().map_err(|e| e.to_string())?;
     pool.install(|| {
-        (0..spec.runs.len())
+        range
             .into_par_iter()
             .map(|i| {
                 let mut p = vec![0.0; spec.keys.len()];
@@ -310,4 +315,13 @@ pub fn run_all(
             })
             .collect()
     })
+}
+
+/// Runs every point (see [`run_range`]).
+pub fn run_all(
+    spec: &SweepSpec,
+    threads: usize,
+    progress: &(dyn Fn(usize) + Sync),
+) -> Result<Vec<Vec<Real>>, String> {
+    run_range(spec, 0..spec.runs.len(), threads, progress)
 }

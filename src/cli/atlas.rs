@@ -71,8 +71,16 @@ fn parse_shard(s: &str) -> Result<(usize, usize), String> {
 pub fn run(args: Args) -> super::CliResult {
     if let Some(Merge::Merge { dirs, out }) = &args.merge {
         let dirs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
-        let (spec, written) = planar::atlas::merge(&dirs, out)?;
-        crate::say!("merged {} shards of `{}`: {} samples", dirs.len(), spec.name, spec.atlas.len());
+        let written = match planar::atlas::merge(&dirs, out)? {
+            planar::atlas::MergeResult::Atlas(spec, written) => {
+                crate::say!("merged {} shards of `{}`: {} samples", dirs.len(), spec.name, spec.atlas.len());
+                written
+            }
+            planar::atlas::MergeResult::Sweep(written) => {
+                crate::say!("merged {} shards of a sweep", dirs.len());
+                written
+            }
+        };
         for p in written {
             crate::say!("wrote {}", p.display());
         }
@@ -83,10 +91,7 @@ pub fn run(args: Args) -> super::CliResult {
     };
     let shard = args.shard.as_deref().map(parse_shard).transpose()?;
     if std::fs::read_to_string(path).is_ok_and(|t| planar::atlas::sweep::is_sweep(&t)) {
-        if shard.is_some() {
-            return Err("--shard: a sweep runs whole (shard the atlas of poses only)".into());
-        }
-        return run_sweep(path, &args);
+        return run_sweep(path, &args, shard.unwrap_or((1, 1)));
     }
     let spec = AtlasSpec::from_file(path).map_err(|e| e.to_string())?;
     let dir = match (&args.out, &spec.dir) {
@@ -108,9 +113,7 @@ pub fn run(args: Args) -> super::CliResult {
             MAX_ROWS_BYTES / 1e9
         ));
     }
-    // the spec's directory, absolute, so that a merge elsewhere finds its relative paths
-    let spec_dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    let spec_dir = std::fs::canonicalize(spec_dir).unwrap_or_else(|_| spec_dir.to_path_buf());
+    let spec_dir = spec_dir(path);
     let bar = (spec.progress && !args.quiet && std::io::stderr().is_terminal()).then(|| {
         let b = ProgressBar::new(range.len() as u64);
         b.set_style(
@@ -146,8 +149,9 @@ pub fn run(args: Args) -> super::CliResult {
     Ok(())
 }
 
-fn run_sweep(path: &Path, args: &Args) -> super::CliResult {
+fn run_sweep(path: &Path, args: &Args, (k, n): (usize, usize)) -> super::CliResult {
     let spec = planar::atlas::sweep::SweepSpec::from_file(path).map_err(|e| e.to_string())?;
+    let range = planar::balance::atlas::shard_range(spec.runs.len(), k, n).map_err(|e| e.to_string())?;
     let dir = match (&args.out, &spec.dir) {
         (Some(d), _) => d.clone(),
         (None, Some(d)) => d.clone(),
@@ -157,7 +161,7 @@ fn run_sweep(path: &Path, args: &Args) -> super::CliResult {
     };
     check_dir(&dir).map_err(|e| e.to_string())?;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = ProgressBar::new(spec.runs.len() as u64);
+        let b = ProgressBar::new(range.len() as u64);
         b.set_style(
             ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -170,15 +174,21 @@ fn run_sweep(path: &Path, args: &Args) -> super::CliResult {
             b.inc(c as u64);
         }
     };
-    let rows = planar::atlas::sweep::run_all(&spec, args.threads, &tick)?;
+    let rows = planar::atlas::sweep::run_range(&spec, range.clone(), args.threads, &tick)?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let written = planar::atlas::write_sweep(&spec, &rows, &dir)?;
+    let written = planar::atlas::write_sweep(&spec, &spec_dir(path), &range, &rows, &dir)?;
     let fell = rows.iter().filter(|r| r[spec.keys.len()] != 0.0).count();
     crate::say!("sweep `{}`: {} runs, {fell} fell", spec.name, rows.len());
     for p in written {
         crate::say!("wrote {}", p.display());
     }
     Ok(())
+}
+
+/// The spec's directory, absolute, so that a merge elsewhere finds its relative paths.
+fn spec_dir(path: &Path) -> PathBuf {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
 }
