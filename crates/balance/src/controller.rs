@@ -28,10 +28,13 @@
 use crate::commands::{Command, CommandSample};
 use crate::error::{Error, Result};
 use crate::gains::{PlantGains, Workspace, plant_gains};
+use crate::lqr::{LqrLaw, LqrWeights};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
-use planar_multibody::{Error as MbError, ExternalForces, Force, Location, Real, rnea_at_poses};
+use planar_multibody::{
+    Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea, rnea_at_poses,
+};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
 #[derive(Clone, Debug, PartialEq)]
@@ -432,6 +435,13 @@ pub struct Controller {
     out: Output,
     ydd3: Vec<Real>,
     filter: Option<(Real, Real)>,
+    /// The LQR law that replaces eqs. 26-42 when set ([`Controller::with_lqr`]).
+    lqr: Option<Box<LqrLaw>>,
+    /// The commanded `[y2, y3...]` positions and velocities (LQR buffers).
+    y_pos: Vec<Real>,
+    y_vel: Vec<Real>,
+    /// The user model's buffers for the LQR's predicted accelerations and ground reaction.
+    lqr_data: Option<Box<Data>>,
 }
 
 impl Controller {
@@ -482,7 +492,42 @@ impl Controller {
             diagnostics: Diagnostics { effort_exceeded: vec![false; n], ..Default::default() },
         };
         let ws = Workspace::new(&system);
-        Ok(Controller { system, ws, settings, polynomial, out, ydd3: vec![0.0; na], filter: None })
+        Ok(Controller {
+            system,
+            ws,
+            settings,
+            polynomial,
+            out,
+            ydd3: vec![0.0; na],
+            filter: None,
+            lqr: None,
+            y_pos: vec![0.0; na],
+            y_vel: vec![0.0; na],
+            lqr_data: None,
+        })
+    }
+
+    /// A controller for `system` whose law is the LQR baseline ([`crate::lqr`]) with the gain
+    /// computed at the balanced pose of `q_start`, instead of eqs. 26-42. Of `settings` only
+    /// the friction coefficient (for the slip warning) is used. The plant gains are still
+    /// evaluated at each step, for the record.
+    pub fn with_lqr(
+        system: BalanceSystem,
+        settings: Settings,
+        weights: &LqrWeights,
+        q_start: &[Real],
+    ) -> Result<Self> {
+        let law = LqrLaw::new(&system, weights, q_start)?;
+        let data = Data::new(system.model());
+        let mut c = Self::new(system, settings)?;
+        c.lqr = Some(Box::new(law));
+        c.lqr_data = Some(Box::new(data));
+        Ok(c)
+    }
+
+    /// The LQR law, if this controller uses it.
+    pub fn lqr(&self) -> Option<&LqrLaw> {
+        self.lqr.as_deref()
     }
 
     /// The balance system.
@@ -549,6 +594,9 @@ impl Controller {
         }
         if !t.is_finite() {
             return Err(MbError::NonFinite { what: "time", at: Location::Argument("t") }.into());
+        }
+        if self.lqr.is_some() {
+            return self.step_lqr(q, qd, reference);
         }
         // 1. plant
         let sys = &self.system;
@@ -687,6 +735,54 @@ impl Controller {
         dg.effort_exceeded[0] = false;
         for i in 1..n {
             dg.effort_exceeded[i] = out.tau[i].abs() > sys.model().limits()[i + 1].effort;
+        }
+        Ok(&self.out)
+    }
+
+    /// The LQR step: the plant gains (for the record), the torques of [`LqrLaw::torques`], and
+    /// the accelerations and ground reaction they cause (ABA and RNEA of the user's model).
+    fn step_lqr(&mut self, q: &[Real], qd: &[Real], reference: &Reference) -> Result<&Output> {
+        let sys = &self.system;
+        plant_gains(sys, &mut self.ws, q, qd)?;
+        let pg = &self.ws.gains;
+        let (low_velocity_gain, low_y1, support) = (pg.low_velocity_gain, pg.low_y1, pg.support);
+        self.y_pos[0] = reference.y2[0];
+        self.y_vel[0] = reference.y2[1];
+        for (k, r) in reference.y3.iter().enumerate() {
+            self.y_pos[k + 1] = r[0];
+            self.y_vel[k + 1] = r[1];
+        }
+        let (Some(law), Some(data)) = (self.lqr.as_deref_mut(), self.lqr_data.as_deref_mut()) else {
+            unreachable!("step_lqr runs only with the LQR law set");
+        };
+        let out = &mut self.out;
+        law.torques(sys, sys.mapping(), q, qd, &self.y_pos, &self.y_vel, &mut out.tau)?;
+        let model = sys.model();
+        let n = sys.nv();
+        let qdd = aba(model, data, q, qd, &out.tau, ExternalForces::None)?;
+        out.qdd.copy_from_slice(qdd.as_slice());
+        for k in 0..n - 1 {
+            self.ydd3[k] = out.qdd[k + 1];
+        }
+        sys.mapping().y_from_qa(&self.ydd3, &mut out.ydd);
+        sys.mapping().u_from_tau(&out.tau[1..], &mut out.u);
+        rnea(model, data, q, qd, &out.qdd, ExternalForces::None)?;
+        let f: Force = data.x_world()[1].inv_apply_force(&data.f()[1]);
+        let fy = f.fy;
+        let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
+        out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(support), friction_needed };
+        out.tau0 = f.fx;
+        let dg = &mut out.diagnostics;
+        dg.low_velocity_gain = low_velocity_gain;
+        dg.low_y1 = low_y1;
+        dg.lifts_off = fy.is_nan() || fy <= 0.0;
+        dg.slips = match self.settings.friction {
+            Some(mu) => friction_needed.is_nan() || friction_needed > mu,
+            None => false,
+        };
+        dg.effort_exceeded[0] = false;
+        for i in 1..n {
+            dg.effort_exceeded[i] = out.tau[i].abs() > model.limits()[i + 1].effort;
         }
         Ok(&self.out)
     }

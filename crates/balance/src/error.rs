@@ -173,6 +173,34 @@ pub enum Error {
         /// Why it is invalid.
         reason: String,
     },
+    /// A matrix given to the Riccati solver ([`crate::riccati::care`]) has the wrong size, is not
+    /// finite, or `Q` or `R` is not symmetric, or `R` is not positive definite.
+    #[error("Riccati input `{what}`: {reason}")]
+    RiccatiInput {
+        /// Which matrix (`A`, `B`, `Q`, `R`).
+        what: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The Riccati equation has no stabilising solution: an unstable mode that the inputs do
+    /// not reach, or one that the cost does not see, or a Hamiltonian eigenvalue on the
+    /// imaginary axis.
+    #[error("the linearised system is not stabilisable with these weights: {reason}")]
+    NotStabilisable {
+        /// What the solver found.
+        reason: String,
+    },
+    /// The Riccati iteration did not converge, or its answer does not satisfy the equation well
+    /// enough.
+    #[error(
+        "the Riccati solver did not converge after {iterations} iterations (relative residual {residual:e})"
+    )]
+    RiccatiNotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// The relative residual (or the last relative change of the iteration) reached.
+        residual: Real,
+    },
 }
 
 impl Error {

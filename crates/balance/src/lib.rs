@@ -21,8 +21,10 @@ pub mod controller;
 pub mod error;
 pub mod experiment;
 pub mod gains;
+pub mod lqr;
 pub mod mapping;
 pub mod plant;
+pub mod riccati;
 pub mod robots;
 pub mod system;
 
