@@ -24,8 +24,9 @@
 
 use crate::balance::commands::{Command, Segment, Shape, Smoothness};
 use crate::balance::experiment::{
-    ControlMode, ExperimentSpec, FallCriteria, MappingSwitch, ModelError, SensorNoise,
+    ControlLaw, ControlMode, ExperimentSpec, FallCriteria, MappingSwitch, ModelError, SensorNoise,
 };
+use crate::balance::lqr::LqrWeights;
 use crate::balance::{FeedForward, LowPass, Poles, Settings, Y1Dot};
 use crate::multibody::{LimitMode, Model, Real, models};
 use nalgebra::{Complex, DMatrix};
@@ -263,12 +264,40 @@ enum RawSmoothness {
 #[derive(Deserialize, Debug, Default)]
 #[serde(deny_unknown_fields)]
 struct RawController {
+    kind: Option<String>,
+    lqr: Option<RawLqr>,
     p: Option<Real>,
     poles: Option<Vec<[Real; 2]>>,
     feedforward: Option<RawFeedForward>,
     y1dot: Option<RawY1Dot>,
     y3_poles: Option<[Real; 2]>,
     y3_filter: Option<Real>,
+}
+
+/// `[controller.lqr]`: the diagonal weights of the LQR controller.
+#[derive(Deserialize, Debug, Default)]
+#[serde(deny_unknown_fields)]
+struct RawLqr {
+    q_position: Option<RawWeights>,
+    q_velocity: Option<RawWeights>,
+    r: Option<RawWeights>,
+}
+
+/// One weight for every joint, or one per joint.
+#[derive(Deserialize, Debug, Clone)]
+#[serde(untagged)]
+enum RawWeights {
+    One(Real),
+    Each(Vec<Real>),
+}
+
+impl RawWeights {
+    fn to_vec(&self) -> Vec<Real> {
+        match self {
+            RawWeights::One(x) => vec![*x],
+            RawWeights::Each(v) => v.clone(),
+        }
+    }
 }
 
 #[derive(Deserialize, Debug, Clone, Copy)]
@@ -298,8 +327,7 @@ struct RawSimulation {
     noise: Option<RawNoise>,
     #[serde(default = "one_usize")]
     record_every: usize,
-    #[serde(default = "yes")]
-    compare_without_feedforward: bool,
+    compare_without_feedforward: Option<bool>,
     #[serde(default)]
     joint_limits: RawLimits,
 }
@@ -332,7 +360,7 @@ impl Default for RawSimulation {
             control_rate: None,
             noise: None,
             record_every: 1,
-            compare_without_feedforward: true,
+            compare_without_feedforward: None,
             joint_limits: RawLimits::Enforce,
         }
     }
@@ -749,6 +777,77 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
     // controller
     let c = &raw.controller;
     let mut settings = Settings::default();
+    let law = match c.kind.as_deref() {
+        None | Some("featherstone") => {
+            if c.lqr.is_some() {
+                return Err(cx.invalid("controller.lqr", "the LQR weights go with controller.kind = \"lqr\""));
+            }
+            ControlLaw::Featherstone
+        }
+        Some("lqr") => {
+            let featherstone_keys = [
+                ("p", c.p.is_some()),
+                ("poles", c.poles.is_some()),
+                ("feedforward", c.feedforward.is_some()),
+                ("y1dot", c.y1dot.is_some()),
+                ("y3_poles", c.y3_poles.is_some()),
+                ("y3_filter", c.y3_filter.is_some()),
+            ];
+            if let Some((key, _)) = featherstone_keys.iter().find(|(_, set)| *set) {
+                return Err(cx.invalid(
+                    &format!("controller.{key}"),
+                    "a setting of the featherstone controller; the LQR takes controller.lqr.q_position, q_velocity, r",
+                ));
+            }
+            let l = c.lqr.as_ref();
+            let mut w = LqrWeights::default();
+            let n = model.nv();
+            for (key, raw_w, len, slot) in [
+                ("q_position", l.and_then(|l| l.q_position.as_ref()), n, &mut w.q_position),
+                ("q_velocity", l.and_then(|l| l.q_velocity.as_ref()), n, &mut w.q_velocity),
+                ("r", l.and_then(|l| l.r.as_ref()), na, &mut w.r),
+            ] {
+                let Some(raw_w) = raw_w else { continue };
+                let v = raw_w.to_vec();
+                let what = if key == "r" { "actuated joint" } else { "joint, support first" };
+                if !(v.len() == 1 || v.len() == len) {
+                    return Err(cx.invalid(
+                        &format!("controller.lqr.{key}"),
+                        format!("expected one weight or {len} (one per {what}), got {}", v.len()),
+                    ));
+                }
+                let positive = key == "r";
+                if v.iter().any(|x| !(x.is_finite() && (*x > 0.0 || (!positive && *x == 0.0)))) {
+                    let need = if positive { "positive" } else { "non-negative" };
+                    return Err(cx.invalid(&format!("controller.lqr.{key}"), format!("weights must be {need}")));
+                }
+                *slot = v;
+            }
+            if raw.simulation.compare_without_feedforward == Some(true) {
+                return Err(cx.invalid(
+                    "simulation.compare_without_feedforward",
+                    "the run without feed-forward is a comparison for the featherstone controller",
+                ));
+            }
+            if raw.output.paper_table {
+                return Err(cx.invalid(
+                    "output.paper_table",
+                    "the paper's table compares readings of the featherstone controller's eq. 32",
+                ));
+            }
+            if model.constraint_rows() > 0 {
+                return Err(cx.invalid("controller.kind", "the LQR controller supports kinematic trees only"));
+            }
+            ControlLaw::Lqr(w)
+        }
+        Some(other) => {
+            return Err(cx.invalid(
+                "controller.kind",
+                format!("unknown controller kind `{other}`: expected \"featherstone\" or \"lqr\""),
+            ));
+        }
+    };
+    let lqr = matches!(law, ControlLaw::Lqr(_));
     match (c.p, &c.poles) {
         (Some(_), Some(_)) => {
             return Err(cx.invalid("controller.poles", "give either controller.p or controller.poles"));
@@ -849,6 +948,7 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         y2c,
         y3c,
         settings,
+        law,
         dt: s.dt,
         duration: s.duration,
         control,
@@ -864,7 +964,7 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
         q0,
         qd0,
         record_every: s.record_every,
-        compare_without_feedforward: s.compare_without_feedforward,
+        compare_without_feedforward: s.compare_without_feedforward.unwrap_or(!lqr),
         geometry,
         independent,
         limits: match s.joint_limits {

@@ -33,7 +33,7 @@ pub mod trace;
 pub use falls::{Fall, FallCriteria, FallKind};
 pub use run::{Experiment, run};
 pub use spec::{
-    ControlMode, ExperimentSpec, MappingSwitch, ModelError, SensorNoise, balance_support_angle,
+    ControlLaw, ControlMode, ExperimentSpec, MappingSwitch, ModelError, SensorNoise, balance_support_angle,
     perturbed_model,
 };
 pub use trace::{

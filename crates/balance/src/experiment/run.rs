@@ -34,7 +34,7 @@
 use crate::controller::{Controller, FeedForward, Reference};
 use crate::error::{Error, Result};
 use crate::experiment::falls::{Fall, FallKind, GroundCheck, detect};
-use crate::experiment::spec::{ControlMode, ExperimentSpec, actuated_joints, perturbed_model};
+use crate::experiment::spec::{ControlLaw, ControlMode, ExperimentSpec, actuated_joints, perturbed_model};
 use crate::experiment::trace::{LimitContact, MAX_LIMIT_CONTACTS, Record, Recorder, TraceStore, Warning};
 use crate::mapping::Mapping;
 use crate::plant::Plant;
@@ -240,7 +240,17 @@ impl Experiment {
         } else {
             BalanceSystem::new(&controller_model, &spec.support, mapping)?
         };
-        let controller = Controller::new(system, settings)?;
+        if spec.compare_without_feedforward && spec.law != ControlLaw::Featherstone {
+            return invalid(
+                "compare_without_feedforward",
+                "the run without feed-forward is a comparison for the featherstone controller; the LQR has no feed-forward"
+                    .into(),
+            );
+        }
+        let controller = match &spec.law {
+            ControlLaw::Featherstone => Controller::new(system, settings)?,
+            ControlLaw::Lqr(weights) => Controller::with_lqr(system, settings, weights, &spec.q0)?,
+        };
         let steps = (spec.duration / spec.dt - 1e-9).ceil().max(0.0) as usize;
         let every = spec.record_every.max(1);
         let recorder = Recorder::new(

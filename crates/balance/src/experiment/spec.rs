@@ -19,6 +19,7 @@ use crate::commands::Command;
 use crate::controller::Settings;
 use crate::error::{Error, Result};
 use crate::experiment::falls::FallCriteria;
+use crate::lqr::LqrWeights;
 use nalgebra::DMatrix;
 use planar_multibody::geometry::RobotGeometry;
 use planar_multibody::{Data, Inertia, LimitMode, Model, ModelBuilder, Real};
@@ -58,6 +59,17 @@ pub struct ModelError {
     pub length_scale: Real,
 }
 
+/// Which control law drives the robot.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum ControlLaw {
+    /// The paper's controller (eqs. 26-43) with the spec's [`Settings`] (the default).
+    #[default]
+    Featherstone,
+    /// The LQR baseline of [`crate::lqr`] with these weights, its gain computed at the
+    /// balanced pose of `q0`.
+    Lqr(LqrWeights),
+}
+
 /// A redefinition of y2 and y3 at a given time (the paper switches at 13.5 s).
 #[derive(Clone, Debug, PartialEq)]
 pub struct MappingSwitch {
@@ -86,6 +98,9 @@ pub struct ExperimentSpec {
     /// Controller settings (poles, feed-forward, dY1/dt, y3 poles, filter; default
     /// [`Settings::default`]).
     pub settings: Settings,
+    /// The control law (default [`ControlLaw::Featherstone`]; the LQR uses only the friction
+    /// of `settings`).
+    pub law: ControlLaw,
     /// Integration step (s; default `1e-3`).
     pub dt: Real,
     /// Duration (s; default 10).
@@ -146,6 +161,7 @@ impl ExperimentSpec {
             y2c: Command::hold(0.0),
             y3c: vec![Command::hold(0.0); na.saturating_sub(1)],
             settings: Settings::default(),
+            law: ControlLaw::Featherstone,
             dt: 1e-3,
             duration: 10.0,
             control: ControlMode::Continuous,
@@ -180,6 +196,7 @@ impl ExperimentSpec {
             y2c: Command::paper_y2(),
             y3c: vec![Command::paper_y3()],
             settings: Settings::default(),
+            law: ControlLaw::Featherstone,
             dt: 1e-3,
             duration: 18.0,
             control: ControlMode::Continuous,
