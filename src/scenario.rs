@@ -819,7 +819,9 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                 let positive = key == "r";
                 if v.iter().any(|x| !(x.is_finite() && (*x > 0.0 || (!positive && *x == 0.0)))) {
                     let need = if positive { "positive" } else { "non-negative" };
-                    return Err(cx.invalid(&format!("controller.lqr.{key}"), format!("weights must be {need}")));
+                    return Err(
+                        cx.invalid(&format!("controller.lqr.{key}"), format!("weights must be {need}"))
+                    );
                 }
                 *slot = v;
             }
