@@ -281,6 +281,7 @@ struct RawLqr {
     q_position: Option<RawWeights>,
     q_velocity: Option<RawWeights>,
     r: Option<RawWeights>,
+    relinearize: Option<Real>,
 }
 
 /// One weight for every joint, or one per joint.
@@ -824,6 +825,15 @@ fn build(raw: Raw, cx: &Ctx) -> Result<Scenario, ScenarioError> {
                     );
                 }
                 *slot = v;
+            }
+            if let Some(d) = l.and_then(|l| l.relinearize) {
+                if !(d.is_finite() && d > 0.0) {
+                    return Err(cx.invalid(
+                        "controller.lqr.relinearize",
+                        format!("must be a positive distance, got {d}"),
+                    ));
+                }
+                w.relinearize = Some(d);
             }
             if raw.simulation.compare_without_feedforward == Some(true) {
                 return Err(cx.invalid(

@@ -25,7 +25,12 @@ fn lqr_keys_parse_into_the_spec() {
         "{HEAD}[controller]\nkind = \"lqr\"\n[controller.lqr]\nq_position = [10.0, 20.0, 30.0]\nr = 0.5\n"
     ))
     .unwrap();
-    let w = LqrWeights { q_position: vec![10.0, 20.0, 30.0], q_velocity: vec![1.0], r: vec![0.5] };
+    let w = LqrWeights {
+        q_position: vec![10.0, 20.0, 30.0],
+        q_velocity: vec![1.0],
+        r: vec![0.5],
+        relinearize: None,
+    };
     assert_eq!(s.spec.law, ControlLaw::Lqr(w));
     // the comparison without feed-forward belongs to the featherstone controller
     assert!(!s.spec.compare_without_feedforward);
@@ -130,4 +135,29 @@ fn cli_runs_the_lqr_scenario_and_refuses_an_unknown_kind() {
     assert!(err.contains("controller.kind") && err.contains("line 4"), "{err}");
     assert!(!dir.join("out2").exists(), "nothing written");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn gain_scheduling_follows_a_large_y3_motion() {
+    // y3 = q3 folds the top link by 1.5 rad, far from the start's linearisation; with a gain
+    // scheduled every 0.1 rad the robot stays up and ends balanced at the command
+    let text = format!(
+        "{HEAD}[[commands.y3]]\ninitial = 0.0\n[[commands.y3.segment]]\nkind = \"ramp\"\nstart = 0.5\nend = 2.5\nfrom = 0.0\nto = 1.5\n\
+         [controller]\nkind = \"lqr\"\n[controller.lqr]\nrelinearize = 0.1\n[simulation]\nduration = 5.0\n"
+    );
+    let mut s = parse(&text).unwrap();
+    assert!(matches!(&s.spec.law, ControlLaw::Lqr(w) if w.relinearize == Some(0.1)));
+    s.spec.record_every = 10;
+    let mut e = planar::balance::experiment::Experiment::new(s.spec).unwrap();
+    e.run();
+    let k = e.controller().lqr().unwrap().relinearizations();
+    assert!(k >= 10, "1.5 rad in steps of 0.1 rad: {k} gains");
+    let rec = e.finish();
+    assert!(!rec.summary.fallen, "{:?}", rec.summary.fall);
+    let y3 = rec.trace.column("y3").unwrap();
+    assert!((y3[y3.len() - 1] - 1.5).abs() < 1e-3, "y3 = {}", y3[y3.len() - 1]);
+    assert!(rec.summary.final_cx.abs() < 1e-4, "c_x = {}", rec.summary.final_cx);
+    let (key, _, _) =
+        invalid(&format!("{HEAD}[controller]\nkind = \"lqr\"\n[controller.lqr]\nrelinearize = -1.0\n"));
+    assert_eq!(key, "controller.lqr.relinearize");
 }

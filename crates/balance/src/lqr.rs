@@ -55,11 +55,15 @@ pub struct LqrWeights {
     pub q_velocity: Vec<Real>,
     /// Weights on the actuated torques (default `[1]`).
     pub r: Vec<Real>,
+    /// Re-linearise (and solve the Riccati equation again) at the balanced pose of the measured
+    /// actuated joints whenever one of them has moved more than this (rad or m) from the pose of
+    /// the current gain (gain scheduling); None (the default) keeps the gain of the start.
+    pub relinearize: Option<Real>,
 }
 
 impl Default for LqrWeights {
     fn default() -> Self {
-        LqrWeights { q_position: vec![100.0], q_velocity: vec![1.0], r: vec![1.0] }
+        LqrWeights { q_position: vec![100.0], q_velocity: vec![1.0], r: vec![1.0], relinearize: None }
     }
 }
 
@@ -86,6 +90,14 @@ impl LqrWeights {
         let qp = expand("lqr.q_position", &self.q_position, n, false)?;
         let qv = expand("lqr.q_velocity", &self.q_velocity, n, false)?;
         let r = expand("lqr.r", &self.r, na, true)?;
+        if let Some(d) = self.relinearize
+            && !(d.is_finite() && d > 0.0)
+        {
+            return Err(Error::ExperimentSetting {
+                what: "lqr.relinearize",
+                reason: format!("must be a positive distance, got {d}"),
+            });
+        }
         let mut q = DMatrix::zeros(2 * n, 2 * n);
         for k in 0..n {
             q[(k, k)] = qp[k];
@@ -138,6 +150,12 @@ pub struct LqrLaw {
     q_eq: Vec<Real>,
     /// The largest real part of the closed loop's eigenvalues at that pose.
     max_closed_loop_real: Real,
+    /// The weights as matrices, and the re-linearisation distance.
+    q_w: DMatrix<Real>,
+    r_w: DMatrix<Real>,
+    relinearize: Option<Real>,
+    /// How many times the gain was computed again while running.
+    relinearizations: usize,
     data: Data,
     q_ref: Vec<Real>,
     qd_ref: Vec<Real>,
@@ -166,19 +184,20 @@ impl LqrLaw {
         let mut data = Data::new(model);
         let mut q_eq = q_start.to_vec();
         q_eq[0] = balanced_support_angle(system, &mut data, &q_eq)?;
-        let zeros = vec![0.0; n];
-        let tau_eq = rnea(model, &mut data, &q_eq, &zeros, &zeros, ExternalForces::None)?.as_slice().to_vec();
-        let (a, b) = linearize(model, &q_eq, &zeros, &tau_eq, &act)?;
-        let sol = care(&a, &b, &q_w, &r_w)?;
+        let (k, max_closed_loop_real) = gain_at(system, &mut data, &q_eq, &q_w, &r_w)?;
         let na = act.len();
         Ok(LqrLaw {
-            k: sol.k,
+            k,
             q_eq,
-            max_closed_loop_real: sol.max_closed_loop_real,
+            max_closed_loop_real,
+            q_w,
+            r_w,
+            relinearize: weights.relinearize,
+            relinearizations: 0,
             data,
             q_ref: vec![0.0; n],
             qd_ref: vec![0.0; n],
-            zeros,
+            zeros: vec![0.0; n],
             qa: vec![0.0; na],
             err: vec![0.0; 2 * n],
         })
@@ -199,6 +218,12 @@ impl LqrLaw {
         self.max_closed_loop_real
     }
 
+    /// How many times the gain was computed again while running (see
+    /// [`LqrWeights::relinearize`]).
+    pub fn relinearizations(&self) -> usize {
+        self.relinearizations
+    }
+
     /// The reference state of the last [`LqrLaw::torques`].
     pub fn reference(&self) -> (&[Real], &[Real]) {
         (&self.q_ref, &self.qd_ref)
@@ -206,7 +231,8 @@ impl LqrLaw {
 
     /// The actuated torques at `(q, qd)` for the commands `y_pos`, `y_vel` (`[y2, y3...]` in the
     /// coordinates of `mapping`), written into `tau` at the actuated joints (`tau[0] = 0`).
-    /// Allocates nothing. Sizes are the caller's (the controller checks them).
+    /// Allocates nothing, except when it re-linearises ([`LqrWeights::relinearize`]; a rare
+    /// event). Sizes are the caller's (the controller checks them).
     pub fn torques(
         &mut self,
         system: &BalanceSystem,
@@ -231,6 +257,17 @@ impl LqrLaw {
         let p = self.data.x_world()[1].inv_apply_point([0.0, 0.0]);
         let height = (c[1] - p[1]).hypot(c[0] - p[0]);
         self.qd_ref[0] = system.support_sign() * c_vel[0] / height;
+        // gain scheduling on the measured actuated joints (the reference may jump with a step)
+        if let Some(d) = self.relinearize
+            && q[1..].iter().zip(&self.q_eq[1..]).any(|(a, b)| (a - b).abs() > d)
+        {
+            self.q_eq.copy_from_slice(q);
+            self.q_eq[0] = balanced_support_angle(system, &mut self.data, q)?;
+            let (k, max_re) = gain_at(system, &mut self.data, &self.q_eq, &self.q_w, &self.r_w)?;
+            self.k = k;
+            self.max_closed_loop_real = max_re;
+            self.relinearizations += 1;
+        }
         // feed-forward: the gravity torques of the reference pose
         let g_ref = rnea(model, &mut self.data, &self.q_ref, &self.zeros, &self.zeros, ExternalForces::None)?;
         for k in 0..n {
@@ -247,6 +284,23 @@ impl LqrLaw {
         }
         Ok(())
     }
+}
+
+/// The LQR gain at the balanced pose `q_eq` (at rest under its gravity torques), and the largest
+/// real part of the closed loop's eigenvalues there. Allocates.
+fn gain_at(
+    system: &BalanceSystem,
+    data: &mut Data,
+    q_eq: &[Real],
+    q_w: &DMatrix<Real>,
+    r_w: &DMatrix<Real>,
+) -> Result<(DMatrix<Real>, Real)> {
+    let model = system.model();
+    let zeros = vec![0.0; model.nv()];
+    let tau_eq = rnea(model, data, q_eq, &zeros, &zeros, ExternalForces::None)?.as_slice().to_vec();
+    let (a, b) = linearize(model, q_eq, &zeros, &tau_eq, &system.actuated_indices())?;
+    let sol = care(&a, &b, q_w, r_w)?;
+    Ok((sol.k, sol.max_closed_loop_real))
 }
 
 /// The support angle that puts the centre of mass straight above the support point, the other
@@ -379,6 +433,11 @@ mod tests {
 
     #[test]
     fn weights_of_the_wrong_length_or_sign_are_errors() {
+        let w = LqrWeights { relinearize: Some(0.0), ..Default::default() };
+        assert!(matches!(
+            w.matrices(3, 2).unwrap_err(),
+            Error::ExperimentSetting { what: "lqr.relinearize", .. }
+        ));
         let w = LqrWeights { q_position: vec![1.0, 2.0], ..Default::default() };
         let e = w.matrices(3, 2).unwrap_err();
         assert!(matches!(e, Error::ExperimentSetting { what: "lqr.q_position", .. }), "{e}");
