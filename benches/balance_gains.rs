@@ -1,9 +1,11 @@
 //! The balance plant gains need rows 0 and 1 of the augmented inertia matrix only: compare the
 //! O(n) row extraction from composite inertias (`crba_rows`) with a full CRBA (O(n^2) for a
-//! chain), and time a whole plant-gains update and a controller step.
+//! chain), and time a whole plant-gains update and a controller step; then one step of the
+//! paper's controller against one of the LQR baseline.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
+use planar::balance::lqr::LqrWeights;
 use planar::balance::{BalanceSystem, Controller, Reference, Settings, Workspace, plant_gains};
 use planar::multibody::{Data, crba, crba_rows, models};
 use std::hint::black_box;
@@ -52,6 +54,26 @@ fn bench(c: &mut Criterion) {
             })
         });
     }
+    group.finish();
+    // one step of each controller on the triple pendulum at the balanced start of section 5
+    let mut group = c.benchmark_group("controller_kinds");
+    let model = models::triple_pendulum();
+    let support = model.joint_names_in_order()[0].clone();
+    let sys = BalanceSystem::with_identity(&model, &support).unwrap();
+    let (q, qd) = ([0.0; 3], [0.0; 3]);
+    let r = Reference::hold(&[0.1, 0.0]);
+    let mut paper = Controller::new(sys.clone(), Settings::default()).unwrap();
+    group.bench_function("featherstone_step", |b| {
+        b.iter(|| {
+            paper.step(0.0, black_box(&q), &qd, &r).unwrap();
+        })
+    });
+    let mut lqr = Controller::with_lqr(sys, Settings::default(), &LqrWeights::default(), &q).unwrap();
+    group.bench_function("lqr_step", |b| {
+        b.iter(|| {
+            lqr.step(0.0, black_box(&q), &qd, &r).unwrap();
+        })
+    });
     group.finish();
 }
 
