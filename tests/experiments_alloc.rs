@@ -1,6 +1,6 @@
 //! The closed-loop step allocates nothing after setup (a counting global allocator), across the
 //! whole section-5 schedule including the G switch at 13.5 s, and for the looped robot (the
-//! four-bar knee leg of `scenarios/four_bar_knee.toml`).
+//! four-bar knee leg of `scenarios/four_bar_knee.toml`), and under the LQR baseline.
 
 use planar::balance::experiment::{ControlMode, Experiment, ExperimentSpec, SensorNoise};
 use planar_testkit::count;
@@ -67,4 +67,19 @@ fn looped_experiment_steps_do_not_allocate() {
     spec.control = ControlMode::ZeroOrderHold { rate: 500.0 };
     spec.noise = Some(SensorNoise { seed: 5, q_std: 1e-6, qd_std: 1e-5 });
     assert_eq!(steps_allocate(spec), 0, "looped plant, zero-order hold with noise");
+}
+
+#[test]
+fn lqr_experiment_steps_do_not_allocate() {
+    // the LQR baseline with the start's gain on Bolt (a real robot, zero-order hold at 1 kHz)
+    // and on the first 11 s of section 5 (before it falls with that gain)
+    for (file, duration) in [("bolt_point_foot_lqr.toml", 6.0), ("section5_lqr.toml", 11.0)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios").join(file);
+        let mut spec = planar::scenario::Scenario::from_file(&path).unwrap().spec;
+        if let planar::balance::experiment::ControlLaw::Lqr(w) = &mut spec.law {
+            w.relinearize = None;
+        }
+        spec.duration = duration;
+        assert_eq!(steps_allocate(spec), 0, "{file}");
+    }
 }
