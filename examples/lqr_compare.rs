@@ -8,6 +8,7 @@
 //! Run: `cargo run --release --example lqr_compare -- [DIR]`
 
 use planar::balance::experiment::{ControlLaw, Experiment, Record};
+use planar::balance::lqr::LqrLaw;
 use planar::balance::{Controller, Reference};
 use planar::multibody::Real;
 use planar::scenario::Scenario;
@@ -19,8 +20,8 @@ use std::time::Instant;
 /// One run's numbers.
 struct Row {
     name: String,
-    /// Gains computed while running (LQR with gain scheduling).
-    relinearizations: Option<usize>,
+    /// Gains computed while running (LQR with gain scheduling), and the time of one (ns).
+    relinearizations: Option<(usize, Real)>,
     record: Record,
     step_ns: Real,
     /// For the LQR: the time of the law alone ([`planar::balance::lqr::LqrLaw::torques`]).
@@ -107,6 +108,22 @@ fn time_law(controller: &Controller, spec: &planar::balance::experiment::Experim
     Some(samples[samples.len() / 2])
 }
 
+/// The median time of one gain (linearisation and Riccati solve, [`LqrLaw::new`]) at the start.
+fn time_gain(spec: &planar::balance::experiment::ExperimentSpec, controller: &Controller) -> Real {
+    let ControlLaw::Lqr(w) = &spec.law else { return 0.0 };
+    let mut samples: Vec<Real> = (0..15)
+        .map(|_| {
+            let start = Instant::now();
+            for _ in 0..20 {
+                std::hint::black_box(LqrLaw::new(controller.system(), w, &spec.q0).expect("gain"));
+            }
+            start.elapsed().as_secs_f64() * 1e9 / 20.0
+        })
+        .collect();
+    samples.sort_by(|a, b| a.total_cmp(b));
+    samples[samples.len() / 2]
+}
+
 /// Runs a scenario file; `relinearize`: for an LQR scenario, the gain-scheduling distance to use
 /// instead of the file's (`Some(None)`: the start's gain throughout).
 fn run_scenario(file: &Path, relinearize: Option<Option<Real>>) -> Result<Row, Box<dyn std::error::Error>> {
@@ -127,7 +144,8 @@ fn run_scenario(file: &Path, relinearize: Option<Option<Real>>) -> Result<Row, B
     let step_ns = time_step(e.controller(), &s.spec);
     let law_ns = time_law(e.controller(), &s.spec);
     e.run();
-    let relinearizations = e.controller().lqr().map(|l| l.relinearizations());
+    let gain_ns = time_gain(&s.spec, e.controller());
+    let relinearizations = e.controller().lqr().map(|l| (l.relinearizations(), gain_ns));
     let record = e.finish();
     Ok(Row { name, relinearizations, record, step_ns, law_ns })
 }
@@ -136,7 +154,7 @@ fn table(rows: &[Row]) -> String {
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "| run | outcome | y2 error RMS / max, whole run | y2 error RMS / max, t < {COMMON_WINDOW} s | y3 error RMS / max, t < {COMMON_WINDOW} s | peak torque (N m) | peak friction | max y2 error 13.5-15 s (after the G switch) | min abs(Gv(y2)) (m/rad) at t | one control step (us; LQR law alone) | gains computed while running |"
+        "| run | outcome | y2 error RMS / max, whole run | y2 error RMS / max, t < {COMMON_WINDOW} s | y3 error RMS / max, t < {COMMON_WINDOW} s | peak torque (N m) | peak friction | max y2 error 13.5-15 s (after the G switch) | min abs(Gv(y2)) (m/rad) at t | one control step (us; LQR law alone) | gains computed while running (us per gain) |"
     );
     let _ = writeln!(t, "|---|---|---|---|---|---|---|---|---|---|---|");
     for r in rows {
@@ -185,7 +203,7 @@ fn table(rows: &[Row]) -> String {
             time[k],
             r.step_ns * 1e-3,
             r.law_ns.map_or(String::new(), |ns| format!(" ({:.2})", ns * 1e-3)),
-            r.relinearizations.map_or("-".to_string(), |k| k.to_string())
+            r.relinearizations.map_or("-".to_string(), |(k, ns)| format!("{k} ({:.0})", ns * 1e-3))
         );
     }
     t

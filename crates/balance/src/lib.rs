@@ -11,7 +11,10 @@
 //! - [`Controller`] is eq. 26 with pole placement (eqs. 28-30), the feed-forward of eqs. 31, 32,
 //!   41, a PD law for the other motions y3, and the torques of eqs. 42-43;
 //! - [`BalanceSystem::with_loops`] composes the loop projection of a mechanism with kinematic
-//!   loops with G (section 4); [`robots::four_bar_knee`] is an example.
+//!   loops with G (section 4); [`robots::four_bar_knee`] is an example;
+//! - [`lqr`] is a baseline beside the paper's controller: the plant linearised about a balanced
+//!   pose, the gain from the Riccati equation ([`riccati::care`]), a tracking law of the
+//!   commanded joints ([`Controller::with_lqr`]).
 //!
 //! See `docs/balance.md` for the model in this crate's words and a worked example.
 #![warn(missing_docs)]
