@@ -432,6 +432,28 @@ mod tests {
     }
 
     #[test]
+    fn a_change_of_g_only_re_maps_the_reference() {
+        // the same commanded joints in the coordinates of two mappings give the same torques
+        let model = models::triple_pendulum();
+        let support = model.joint_names_in_order()[0].clone();
+        let sys = BalanceSystem::with_identity(&model, &support).unwrap();
+        let mut law = LqrLaw::new(&sys, &LqrWeights::default(), &[0.0; 3]).unwrap();
+        let other = Mapping::new(DMatrix::from_row_slice(2, 2, &[1.0, 0.0, -1.0, 1.0])).unwrap();
+        let (q, qd) = ([0.02, 0.3, -0.1], [0.1, -0.2, 0.4]);
+        let (y, yd) = ([0.4, -0.3], [0.2, 0.5]);
+        // y' = G'^-1 y for G = I
+        let (mut y2, mut yd2) = ([0.0; 2], [0.0; 2]);
+        other.y_from_qa(&y, &mut y2);
+        other.y_from_qa(&yd, &mut yd2);
+        let (mut tau_a, mut tau_b) = ([0.0; 3], [0.0; 3]);
+        law.torques(&sys, sys.mapping(), &q, &qd, &y, &yd, &mut tau_a).unwrap();
+        law.torques(&sys, &other, &q, &qd, &y2, &yd2, &mut tau_b).unwrap();
+        for k in 0..3 {
+            assert!((tau_a[k] - tau_b[k]).abs() < 1e-12, "joint {k}: {} vs {}", tau_a[k], tau_b[k]);
+        }
+    }
+
+    #[test]
     fn weights_of_the_wrong_length_or_sign_are_errors() {
         let w = LqrWeights { relinearize: Some(0.0), ..Default::default() };
         assert!(matches!(
