@@ -94,13 +94,7 @@ pub fn run(args: Args) -> super::CliResult {
         return run_sweep(path, &args, shard.unwrap_or((1, 1)));
     }
     let spec = AtlasSpec::from_file(path).map_err(|e| e.to_string())?;
-    let dir = match (&args.out, &spec.dir) {
-        (Some(d), _) => d.clone(),
-        (None, Some(d)) => d.clone(),
-        (None, None) => {
-            PathBuf::from("results").join(spec.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"))
-        }
-    };
+    let dir = out_dir(args.out.as_ref(), spec.dir.as_ref(), &spec.name);
     check_dir(&dir).map_err(|e| e.to_string())?;
     let (k, n) = shard.unwrap_or((1, 1));
     let range = spec.atlas.shard(k, n).map_err(|e| e.to_string())?;
@@ -114,15 +108,7 @@ pub fn run(args: Args) -> super::CliResult {
         ));
     }
     let spec_dir = spec_dir(path);
-    let bar = (spec.progress && !args.quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = ProgressBar::new(range.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({per_sec}, {eta})")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b.set_message(format!("atlas {k}/{n}"));
-        b
-    });
+    let bar = progress_bar(spec.progress && !args.quiet, range.len(), format!("atlas {k}/{n}"));
     let tick = |c: usize| {
         if let Some(b) = &bar {
             b.inc(c as u64);
@@ -152,23 +138,9 @@ pub fn run(args: Args) -> super::CliResult {
 fn run_sweep(path: &Path, args: &Args, (k, n): (usize, usize)) -> super::CliResult {
     let spec = planar::atlas::sweep::SweepSpec::from_file(path).map_err(|e| e.to_string())?;
     let range = planar::balance::atlas::shard_range(spec.runs.len(), k, n).map_err(|e| e.to_string())?;
-    let dir = match (&args.out, &spec.dir) {
-        (Some(d), _) => d.clone(),
-        (None, Some(d)) => d.clone(),
-        (None, None) => {
-            PathBuf::from("results").join(spec.name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"))
-        }
-    };
+    let dir = out_dir(args.out.as_ref(), spec.dir.as_ref(), &spec.name);
     check_dir(&dir).map_err(|e| e.to_string())?;
-    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = ProgressBar::new(range.len() as u64);
-        b.set_style(
-            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({eta})")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        b.set_message("sweep");
-        b
-    });
+    let bar = progress_bar(!args.quiet, range.len(), "sweep".to_string());
     let tick = |c: usize| {
         if let Some(b) = &bar {
             b.inc(c as u64);
@@ -191,4 +163,27 @@ fn run_sweep(path: &Path, args: &Args, (k, n): (usize, usize)) -> super::CliResu
 fn spec_dir(path: &Path) -> PathBuf {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     std::fs::canonicalize(dir).unwrap_or_else(|_| dir.to_path_buf())
+}
+
+/// The output directory: `--out`, else the spec's `output.dir`, else `results/NAME`.
+fn out_dir(out: Option<&PathBuf>, spec_dir: Option<&PathBuf>, name: &str) -> PathBuf {
+    match (out, spec_dir) {
+        (Some(d), _) | (None, Some(d)) => d.clone(),
+        (None, None) => {
+            PathBuf::from("results").join(name.replace(|c: char| !c.is_ascii_alphanumeric(), "_"))
+        }
+    }
+}
+
+/// A progress bar of `len` steps on a terminal's stderr when `show`, labelled `message`.
+fn progress_bar(show: bool, len: usize, message: String) -> Option<ProgressBar> {
+    (show && std::io::stderr().is_terminal()).then(|| {
+        let b = ProgressBar::new(len as u64);
+        b.set_style(
+            ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} ({per_sec}, {eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        b.set_message(message);
+        b
+    })
 }

@@ -667,7 +667,6 @@ impl Controller {
         let (h01, h11, h02, h12, d) = (pg.h01, pg.h11, pg.h02, pg.h12, pg.d);
         let support = pg.support;
         let (low_velocity_gain, low_y1) = (pg.low_velocity_gain, pg.low_y1);
-        let n = sys.nv();
         let aug = sys.augmented_model();
         ws.qdd_aug[0] = 0.0;
         ws.qdd_aug[1] = 0.0;
@@ -721,21 +720,7 @@ impl Controller {
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
         // axes of the world) to the robot
         let f: Force = ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]);
-        let fy = f.fy;
-        let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
-        out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(support), friction_needed };
-        let dg = &mut out.diagnostics;
-        dg.low_velocity_gain = low_velocity_gain;
-        dg.low_y1 = low_y1;
-        dg.lifts_off = fy.is_nan() || fy <= 0.0;
-        dg.slips = match self.settings.friction {
-            Some(mu) => friction_needed.is_nan() || friction_needed > mu,
-            None => false,
-        };
-        dg.effort_exceeded[0] = false;
-        for i in 1..n {
-            dg.effort_exceeded[i] = out.tau[i].abs() > sys.model().limits()[i + 1].effort;
-        }
+        ground_and_diagnostics(out, &f, support, (low_velocity_gain, low_y1), self.settings.friction, sys);
         Ok(&self.out)
     }
 
@@ -768,22 +753,8 @@ impl Controller {
         sys.mapping().u_from_tau(&out.tau[1..], &mut out.u);
         rnea(model, data, q, qd, &out.qdd, ExternalForces::None)?;
         let f: Force = data.x_world()[1].inv_apply_force(&data.f()[1]);
-        let fy = f.fy;
-        let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
-        out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(support), friction_needed };
         out.tau0 = f.fx;
-        let dg = &mut out.diagnostics;
-        dg.low_velocity_gain = low_velocity_gain;
-        dg.low_y1 = low_y1;
-        dg.lifts_off = fy.is_nan() || fy <= 0.0;
-        dg.slips = match self.settings.friction {
-            Some(mu) => friction_needed.is_nan() || friction_needed > mu,
-            None => false,
-        };
-        dg.effort_exceeded[0] = false;
-        for i in 1..n {
-            dg.effort_exceeded[i] = out.tau[i].abs() > model.limits()[i + 1].effort;
-        }
+        ground_and_diagnostics(out, &f, support, (low_velocity_gain, low_y1), self.settings.friction, sys);
         Ok(&self.out)
     }
 
@@ -804,5 +775,34 @@ impl Controller {
         self.step(t, q, qd, reference)?;
         tau.copy_from_slice(&self.out.tau);
         Ok(())
+    }
+}
+
+/// The ground reaction `f` (the force across joint 0, world axes) and the step's diagnostics:
+/// the plant's low-gain flags, lift-off, slip against `friction`, and each torque against its
+/// joint's effort limit.
+fn ground_and_diagnostics(
+    out: &mut Output,
+    f: &Force,
+    support: [Real; 2],
+    (low_velocity_gain, low_y1): (bool, bool),
+    friction: Option<Real>,
+    sys: &BalanceSystem,
+) {
+    let fy = f.fy;
+    let friction_needed = if fy > 0.0 { f.fx.abs() / fy } else { Real::INFINITY };
+    out.ground = GroundReaction { fx: f.fx, fy, moment: f.moment_about(support), friction_needed };
+    let dg = &mut out.diagnostics;
+    dg.low_velocity_gain = low_velocity_gain;
+    dg.low_y1 = low_y1;
+    dg.lifts_off = fy.is_nan() || fy <= 0.0;
+    dg.slips = match friction {
+        Some(mu) => friction_needed.is_nan() || friction_needed > mu,
+        None => false,
+    };
+    dg.effort_exceeded[0] = false;
+    let limits = sys.model().limits();
+    for i in 1..sys.nv() {
+        dg.effort_exceeded[i] = out.tau[i].abs() > limits[i + 1].effort;
     }
 }
