@@ -15,7 +15,7 @@
 //! Cost: O(n). A non-positive `D_i` (a massless subtree, or a NaN reaching it) is reported as
 //! [`Error::SingularInertia`] instead of dividing by it.
 
-use crate::algorithms::kinematics::{joint_sin_cos, joint_x_up};
+use crate::algorithms::kinematics::{joint_sin_cos, x_up_from};
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
@@ -65,66 +65,83 @@ fn aba_passes(
     if let Some(q) = q {
         joint_sin_cos(data, q);
     }
-    data.v[0] = Motion::ZERO;
-    for i in 1..model.nb {
-        let p = model.parent[i];
-        let jt = model.joint_type[i];
+    let nb = model.nb;
+    // local slices of the disjoint fields, cut to the loops' length: their pointers stay in
+    // registers through the loops instead of being reloaded from `data` after every store
+    let (x_up, x_world, v_all, a_all) =
+        (&mut data.x_up[..nb], &mut data.x_world[..nb], &mut data.v[..nb], &mut data.a[..nb]);
+    let (c_acc, i_a, p_a) = (&mut data.c_acc[..nb], &mut data.i_a[..nb], &mut data.p_a[..nb]);
+    let (u_vec, d_inv, u_all) = (&mut data.u_vec[..nb], &mut data.d_inv[..nb], &mut data.u[..nb]);
+    let (sin_q, cos_q) = (&data.sin_q[..nb - 1], &data.cos_q[..nb - 1]);
+    let (parent, joint, inertia_all, x_tree, armature) = (
+        &model.parent[..nb],
+        &model.joint_type[..nb],
+        &model.inertia[..nb],
+        &model.x_tree[..nb],
+        &model.armature[..nb],
+    );
+    let (qd, tau) = (&qd[..nb - 1], &tau[..nb - 1]);
+    v_all[0] = Motion::ZERO;
+    for i in 1..nb {
+        let p = parent[i];
+        let jt = joint[i];
         let x = match q {
             Some(q) => {
-                let x = joint_x_up(model, data, q, i);
-                data.x_up[i] = x;
-                data.x_world[i] = x.compose(&data.x_world[p]);
+                let x = x_up_from(jt, q[i - 1], sin_q[i - 1], cos_q[i - 1], &x_tree[i]);
+                x_up[i] = x;
+                x_world[i] = x.compose(&x_world[p]);
                 x
             }
-            None => data.x_up[i],
+            None => x_up[i],
         };
-        let mut v = x.apply_motion(&data.v[p]);
+        let mut v = x.apply_motion(&v_all[p]);
         jt.add_s(&mut v, qd[i - 1]);
-        data.v[i] = v;
-        data.c_acc[i] = jt.v_cross_s(&v, qd[i - 1]);
-        let inertia = &model.inertia[i];
-        data.i_a[i] = ArticulatedInertia::from(*inertia);
+        v_all[i] = v;
+        c_acc[i] = jt.v_cross_s(&v, qd[i - 1]);
+        let inertia = &inertia_all[i];
+        i_a[i] = ArticulatedInertia::from(*inertia);
         let pa = v.cross_force(&inertia.mul_motion(&v));
-        data.p_a[i] = match f_ext {
+        p_a[i] = match f_ext {
             ExternalForces::None => pa,
-            _ => pa - f_ext.body_force(data, i),
+            ExternalForces::World(fe) => pa - x_world[i].apply_force(&fe[i - 1]),
+            ExternalForces::Body(fe) => pa - fe[i - 1],
         };
     }
-    for i in (1..model.nb).rev() {
-        let jt = model.joint_type[i];
-        let u_vec = jt.articulated_s(&data.i_a[i]);
-        let d = jt.s_dot(&u_vec) + model.armature[i];
+    for i in (1..nb).rev() {
+        let jt = joint[i];
+        let uv = jt.articulated_s(&i_a[i]);
+        let d = jt.s_dot(&uv) + armature[i];
         // `!(d > 0)` also catches NaN
         if !(d > 1e-300) {
             return Err(Error::SingularInertia { index: i - 1, pivot: d });
         }
-        let d_inv = 1.0 / d;
-        let u = tau[i - 1] - jt.s_dot(&data.p_a[i]);
-        data.u_vec[i] = u_vec;
-        data.d_inv[i] = d_inv;
-        data.u[i] = u;
-        let p = model.parent[i];
+        let di = 1.0 / d;
+        let u = tau[i - 1] - jt.s_dot(&p_a[i]);
+        u_vec[i] = uv;
+        d_inv[i] = di;
+        u_all[i] = u;
+        let p = parent[i];
         if p != 0 {
-            let ia = data.i_a[i].sub_outer(&u_vec, d_inv);
-            let pa = data.p_a[i] + ia.mul_motion(&data.c_acc[i]) + u_vec * (u * d_inv);
-            let x = data.x_up[i];
+            let ia = i_a[i].sub_outer(&uv, di);
+            let pa = p_a[i] + ia.mul_motion(&c_acc[i]) + uv * (u * di);
+            let x = x_up[i];
             let ia_p = ia.transform_to_parent(&x);
-            data.i_a[p].add_assign(&ia_p);
+            i_a[p].add_assign(&ia_p);
             let pa_p = x.inv_apply_force(&pa);
-            data.p_a[p] += pa_p;
+            p_a[p] += pa_p;
         }
     }
     let g = model.gravity;
-    data.a[0] = Motion::new(0.0, -g[0], -g[1]);
-    for i in 1..model.nb {
-        let p = model.parent[i];
-        let a = data.x_up[i].apply_motion(&data.a[p]) + data.c_acc[i];
-        let qdd = (data.u[i] - data.u_vec[i].n * a.w - data.u_vec[i].fx * a.vx - data.u_vec[i].fy * a.vy)
-            * data.d_inv[i];
-        data.qdd[i - 1] = qdd;
+    let qdd_out = &mut data.qdd.as_mut_slice()[..nb - 1];
+    a_all[0] = Motion::new(0.0, -g[0], -g[1]);
+    for i in 1..nb {
+        let a = x_up[i].apply_motion(&a_all[parent[i]]) + c_acc[i];
+        let uv = &u_vec[i];
+        let qdd = (u_all[i] - uv.n * a.w - uv.fx * a.vx - uv.fy * a.vy) * d_inv[i];
+        qdd_out[i - 1] = qdd;
         let mut a = a;
-        model.joint_type[i].add_s(&mut a, qdd);
-        data.a[i] = a;
+        joint[i].add_s(&mut a, qdd);
+        a_all[i] = a;
     }
     Ok(())
 }

@@ -132,14 +132,9 @@ pub(crate) fn joint_sin_cos(data: &mut Data, q: &[Real]) {
     trig::sin_cos_slice(q, &mut data.sin_q, &mut data.cos_q);
 }
 
-/// `x_up[i] = X_J(q_i) x_tree[i]` from the sine and cosine of [`joint_sin_cos`]: a revolute
-/// joint only rotates `x_tree` (4 multiplications), a prismatic joint only shifts it.
-#[inline(always)]
-pub(crate) fn joint_x_up(model: &Model, data: &Data, q: &[Real], i: usize) -> Transform {
-    x_up_from(model.joint_type[i], q[i - 1], data.sin_q[i - 1], data.cos_q[i - 1], &model.x_tree[i])
-}
-
-/// [`joint_x_up`] from the joint's type, variable, sine, cosine and `x_tree`.
+/// `x_up[i] = X_J(q_i) x_tree[i]` from the joint's type, variable, and the sine and cosine of
+/// [`joint_sin_cos`]: a revolute joint only rotates `x_tree` (4 multiplications), a prismatic
+/// joint only shifts it.
 #[inline(always)]
 pub(crate) fn x_up_from(jt: JointType, q: Real, sq: Real, cq: Real, x_tree: &Transform) -> Transform {
     let (ct, st) = (x_tree.c, x_tree.s);

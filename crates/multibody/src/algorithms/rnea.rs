@@ -46,16 +46,6 @@ impl ExternalForces<'_> {
         }
         Ok(())
     }
-
-    /// The external force on body `i` in body coordinates.
-    #[inline(always)]
-    pub(crate) fn body_force(&self, data: &Data, i: usize) -> Force {
-        match self {
-            ExternalForces::None => Force::ZERO,
-            ExternalForces::World(f) => data.x_world[i].apply_force(&f[i - 1]),
-            ExternalForces::Body(f) => f[i - 1],
-        }
-    }
 }
 
 /// Both passes of the RNEA, leaving the total joint forces in `data.f` and their projections
