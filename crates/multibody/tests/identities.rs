@@ -453,3 +453,59 @@ fn composite_inertias_are_kept_in_data() {
         ));
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    /// The analytic derivatives of the RNEA and the ABA on random trees (any numbering, mixed
+    /// joints, world and body external forces) against central differences (step 1e-6), to 1e-6
+    /// of each matrix's scale; and d qdd / d tau H = I.
+    #[test]
+    fn derivatives_match_central_differences(seed in any::<u64>(), n in 1usize..=12) {
+        let model = random_tree(seed, n);
+        let nv = model.nv();
+        let mut rng = Rng(seed ^ 0xD1FF);
+        let (q, qd, u) = (rng.vec(nv, -3.0, 3.0), rng.vec(nv, -2.0, 2.0), rng.vec(nv, -5.0, 5.0));
+        let fext: Vec<Force> = (0..nv).map(|_| Force::new(rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0), rng.uniform(-1.0, 1.0))).collect();
+        let (mut data, mut fd) = (Data::new(&model), Data::new(&model));
+        let mut rd = RneaDerivatives::new(&model);
+        let mut ad = AbaDerivatives::new(&model);
+        let h = 1e-6;
+        for ext in [ExternalForces::None, ExternalForces::World(&fext), ExternalForces::Body(&fext)] {
+            rnea_derivatives(&model, &mut data, &mut rd, &q, &qd, &u, ext).unwrap();
+            aba_derivatives(&model, &mut data, &mut ad, &q, &qd, &u, ext).unwrap();
+            // f(which, x): RNEA (u as qdd) or ABA (u as tau) with variable `which` replaced by x
+            let mut central = |aba_side: bool, which: usize| {
+                let mut out = DMatrix::zeros(nv, nv);
+                for j in 0..nv {
+                    let mut col = [DVector::zeros(nv), DVector::zeros(nv)];
+                    for (k, sign) in [1.0, -1.0].into_iter().enumerate() {
+                        let mut args = [q.clone(), qd.clone(), u.clone()];
+                        args[which][j] += sign * h;
+                        col[k] = if aba_side {
+                            aba(&model, &mut fd, &args[0], &args[1], &args[2], ext).unwrap().clone()
+                        } else {
+                            rnea(&model, &mut fd, &args[0], &args[1], &args[2], ext).unwrap().clone()
+                        };
+                    }
+                    out.set_column(j, &((&col[0] - &col[1]) / (2.0 * h)));
+                }
+                out
+            };
+            for (name, got, want) in [
+                ("d tau / d q", rd.dtau_dq().clone(), central(false, 0)),
+                ("d tau / d qd", rd.dtau_dqd().clone(), central(false, 1)),
+                ("d qdd / d q", ad.dqdd_dq().clone(), central(true, 0)),
+                ("d qdd / d qd", ad.dqdd_dqd().clone(), central(true, 1)),
+                ("d qdd / d tau", ad.dqdd_dtau().clone(), central(true, 2)),
+            ] {
+                let scale = want.amax().max(1.0);
+                let err = (&got - &want).amax();
+                prop_assert!(err <= 1e-6 * scale, "n {n}, {name}: {err:.2e} of {scale:.2e}");
+            }
+            let hm = crba(&model, &mut fd, &q).unwrap().clone();
+            let eye = ad.dqdd_dtau() * &hm;
+            prop_assert!((eye - DMatrix::identity(nv, nv)).amax() <= 1e-9, "H^-1 H");
+        }
+    }
+}
