@@ -62,10 +62,7 @@ proptest! {
         which in 0..FIXTURES.len(),
         mutations in proptest::collection::vec(fuzz::mutation(TOKENS.len()), 1..5),
     ) {
-        let mut text = FIXTURES[which].to_string();
-        for m in &mutations {
-            text = fuzz::apply(&text, m, &TOKENS);
-        }
+        let text = fuzz::mutated(&FIXTURES, which, &mutations, &TOKENS);
         exercise(&text)?;
     }
 }

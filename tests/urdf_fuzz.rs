@@ -84,10 +84,7 @@ proptest! {
         repair_inertia in any::<bool>(),
         lock_massless in any::<bool>(),
     ) {
-        let mut text = FIXTURES[which].to_string();
-        for m in &mutations {
-            text = fuzz::apply(&text, m, &TOKENS);
-        }
+        let text = fuzz::mutated(&FIXTURES, which, &mutations, &TOKENS);
         let args = ModelArgs { lock_nonplanar, floating, repair_inertia, lock_massless, ..ModelArgs::default() };
         exercise(&text, &args)?;
     }

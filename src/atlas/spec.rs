@@ -167,13 +167,20 @@ pub struct AtlasSpec {
     pub text: String,
 }
 
+/// A spec file of at most [`MAX_SCENARIO_BYTES`]: its text, its name for errors and its
+/// directory (where its relative paths start).
+pub(crate) fn read_spec(path: &Path) -> Result<(String, String, PathBuf), ScenarioError> {
+    let text = read_capped(path, MAX_SCENARIO_BYTES)?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    Ok((text, path.display().to_string(), base))
+}
+
 impl AtlasSpec {
     /// Reads a spec file of at most [`MAX_SCENARIO_BYTES`]; a `robot.urdf` path is relative to
     /// the file's directory.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = read_capped(path, MAX_SCENARIO_BYTES)?;
-        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::parse(&text, &path.display().to_string(), &base)
+        let (text, file, base) = read_spec(path)?;
+        Self::parse(&text, &file, &base)
     }
 
     /// Parses a spec from TOML text; `file` names it in errors, relative paths are relative to

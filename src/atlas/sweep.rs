@@ -99,9 +99,8 @@ pub fn is_sweep(text: &str) -> bool {
 impl SweepSpec {
     /// Reads a sweep spec file; the scenario file is relative to its directory.
     pub fn from_file(path: &Path) -> Result<Self, ScenarioError> {
-        let text = read_capped(path, MAX_SCENARIO_BYTES)?;
-        let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::parse(&text, &path.display().to_string(), &base)
+        let (text, file, base) = super::spec::read_spec(path)?;
+        Self::parse(&text, &file, &base)
     }
 
     /// Parses a sweep spec; `file` names it in errors, `dir` is where relative paths start.

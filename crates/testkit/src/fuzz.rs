@@ -88,6 +88,11 @@ pub fn apply(text: &str, m: &Mutation, tokens: &[&str]) -> String {
     }
 }
 
+/// Fixture `fixtures[which]` with every mutation applied in turn: one fuzz case's input.
+pub fn mutated(fixtures: &[&str], which: usize, mutations: &[Mutation], tokens: &[&str]) -> String {
+    mutations.iter().fold(fixtures[which].to_string(), |text, m| apply(&text, m, tokens))
+}
+
 /// The number of cases: `PLANAR_FUZZ_CASES` if set (and a number), else `default`.
 pub fn cases(default: u32) -> u32 {
     std::env::var("PLANAR_FUZZ_CASES").ok().and_then(|v| v.trim().parse().ok()).unwrap_or(default)
