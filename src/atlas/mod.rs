@@ -272,32 +272,11 @@ pub fn merge(dirs: &[&Path], out: &Path) -> Result<MergeResult, String> {
             let p = d.join(name);
             std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))
         };
-        let summary_path = d.join("summary.json").display().to_string();
-        let s: Value =
-            serde_json::from_str(&read("summary.json")?).map_err(|e| format!("{summary_path}: {e}"))?;
-        let field = |k: &str| s.get(k).ok_or_else(|| format!("{summary_path}: no `{k}`"));
-        let text =
-            field("spec_text")?.as_str().ok_or_else(|| format!("{summary_path}: `spec_text` is not text"))?;
-        let spec_dir = field("spec_dir")?.as_str().unwrap_or("").to_string();
-        let hash = field("spec_hash")?.as_str().unwrap_or("").to_string();
-        let range = field("range")?
-            .as_array()
-            .and_then(|a| Some(a.first()?.as_u64()? as usize..a.get(1)?.as_u64()? as usize))
-            .ok_or_else(|| format!("{summary_path}: `range` is not [start, end]"))?;
-        match &spec {
-            None => {
-                let sp =
-                    AtlasSpec::parse(text, &summary_path, Path::new(&spec_dir)).map_err(|e| e.to_string())?;
-                if format!("{:016x}", fnv1a(&sp.text)) != hash {
-                    return Err(format!("{summary_path}: `spec_hash` is not the hash of `spec_text`"));
-                }
-                spec = Some((sp, hash, spec_dir));
-            }
-            Some((_, h, _)) if *h != hash => {
-                return Err(format!("{}: a shard of another spec (hash {hash}, expected {h})", d.display()));
-            }
-            Some(_) => {}
-        }
+        let range = shard_header(d, &mut spec, |text, file, dir| {
+            let sp = AtlasSpec::parse(text, file, dir).map_err(|e| e.to_string())?;
+            let hashed = fnv1a(&sp.text);
+            Ok((sp, hashed))
+        })?;
         let atlas = &spec.as_ref().expect("set").0.atlas;
         let csv_path = d.join("atlas.csv").display().to_string();
         let rows = read_csv(atlas, &read("atlas.csv")?, &csv_path)?;
@@ -417,6 +396,43 @@ fn sweep_header(spec: &sweep::SweepSpec) -> String {
     names.join(",")
 }
 
+/// A shard's `summary.json` in directory `d`: its sample range, with the spec it was run from,
+/// parsed by `parse` from the first shard read (and checked against its hash) into `spec` as
+/// (spec, hash, spec directory); a later shard must carry the same hash.
+fn shard_header<S>(
+    d: &Path,
+    spec: &mut Option<(S, String, String)>,
+    parse: impl Fn(&str, &str, &Path) -> Result<(S, u64), String>,
+) -> Result<Range<usize>, String> {
+    let p = d.join("summary.json");
+    let summary_path = p.display().to_string();
+    let text = std::fs::read_to_string(&p).map_err(|e| format!("{summary_path}: {e}"))?;
+    let s: Value = serde_json::from_str(&text).map_err(|e| format!("{summary_path}: {e}"))?;
+    let field = |k: &str| s.get(k).ok_or_else(|| format!("{summary_path}: no `{k}`"));
+    let text =
+        field("spec_text")?.as_str().ok_or_else(|| format!("{summary_path}: `spec_text` is not text"))?;
+    let spec_dir = field("spec_dir")?.as_str().unwrap_or("").to_string();
+    let hash = field("spec_hash")?.as_str().unwrap_or("").to_string();
+    let range = field("range")?
+        .as_array()
+        .and_then(|a| Some(a.first()?.as_u64()? as usize..a.get(1)?.as_u64()? as usize))
+        .ok_or_else(|| format!("{summary_path}: `range` is not [start, end]"))?;
+    match spec {
+        None => {
+            let (sp, hashed) = parse(text, &summary_path, Path::new(&spec_dir))?;
+            if format!("{hashed:016x}") != hash {
+                return Err(format!("{summary_path}: `spec_hash` is not the hash of `spec_text`"));
+            }
+            *spec = Some((sp, hash, spec_dir));
+        }
+        Some((_, h, _)) if *h != hash => {
+            return Err(format!("{}: a shard of another spec (hash {hash}, expected {h})", d.display()));
+        }
+        Some(_) => {}
+    }
+    Ok(range)
+}
+
 /// Merges the shard directories of one sweep (see [`merge`]): the same files as a one-shot run.
 fn merge_sweep(dirs: &[&Path], out: &Path) -> Result<Vec<std::path::PathBuf>, String> {
     let mut spec: Option<(sweep::SweepSpec, String, String)> = None;
@@ -426,29 +442,11 @@ fn merge_sweep(dirs: &[&Path], out: &Path) -> Result<Vec<std::path::PathBuf>, St
             let p = d.join(name);
             std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))
         };
-        let sp = d.join("summary.json").display().to_string();
-        let s: Value = serde_json::from_str(&read("summary.json")?).map_err(|e| format!("{sp}: {e}"))?;
-        let text = s["spec_text"].as_str().ok_or_else(|| format!("{sp}: no `spec_text`"))?;
-        let hash = s["spec_hash"].as_str().unwrap_or("").to_string();
-        let spec_dir = s["spec_dir"].as_str().unwrap_or("").to_string();
-        let range = s["range"]
-            .as_array()
-            .and_then(|a| Some(a.first()?.as_u64()? as usize..a.get(1)?.as_u64()? as usize))
-            .ok_or_else(|| format!("{sp}: `range` is not [start, end]"))?;
-        match &spec {
-            None => {
-                let sw =
-                    sweep::SweepSpec::parse(text, &sp, Path::new(&spec_dir)).map_err(|e| e.to_string())?;
-                if format!("{:016x}", fnv1a(&sw.text)) != hash {
-                    return Err(format!("{sp}: `spec_hash` is not the hash of `spec_text`"));
-                }
-                spec = Some((sw, hash, spec_dir));
-            }
-            Some((_, h, _)) if *h != hash => {
-                return Err(format!("{}: a shard of another spec (hash {hash}, expected {h})", d.display()));
-            }
-            Some(_) => {}
-        }
+        let range = shard_header(d, &mut spec, |text, file, dir| {
+            let sw = sweep::SweepSpec::parse(text, file, dir).map_err(|e| e.to_string())?;
+            let hashed = fnv1a(&sw.text);
+            Ok((sw, hashed))
+        })?;
         let sw = &spec.as_ref().expect("set").0;
         let csv = d.join("sweep.csv").display().to_string();
         let body = read("sweep.csv")?;

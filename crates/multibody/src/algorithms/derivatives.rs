@@ -126,12 +126,26 @@ pub fn rnea_derivatives(
             got: out.dtau_dq.nrows(),
         });
     }
+    derivatives_unchecked(model, data, out, Some(q), qd, qdd, f_ext);
+    Ok(())
+}
+
+/// [`rnea_derivatives`] after its checks; with `q` `None` at the poses already in `data` (the
+/// ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed twice).
+fn derivatives_unchecked(
+    model: &Model,
+    data: &mut Data,
+    out: &mut RneaDerivatives,
+    q: Option<&[Real]>,
+    qd: &[Real],
+    qdd: &[Real],
+    f_ext: ExternalForces,
+) {
     let mut tau = std::mem::take(&mut data.tau);
-    rnea_passes(model, data, Some(q), Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
+    rnea_passes(model, data, q, Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
     data.tau = tau;
     world_passes(model, data, out, f_ext);
     entries(model, out);
-    Ok(())
 }
 
 /// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
@@ -304,8 +318,16 @@ pub fn aba_derivatives(
     }
     let qdd = aba(model, data, q, qd, tau, f_ext)?;
     out.qdd.copy_from_slice(qdd.as_slice());
-    // the RNEA's passes leave the ABA's articulated inertias in `data` as they were
-    rnea_derivatives(model, data, &mut out.rnea, q, qd, &out.qdd, f_ext)?;
+    if out.rnea.dtau_dq.nrows() != n || out.rnea.s.len() != model.nb {
+        return Err(crate::Error::SizeMismatch {
+            what: "AbaDerivatives (made for another model)",
+            expected: n,
+            got: out.rnea.dtau_dq.nrows(),
+        });
+    }
+    check_vec("qdd", &out.qdd, n)?;
+    // at the ABA's poses; the RNEA's passes leave its articulated inertias in `data` as they were
+    derivatives_unchecked(model, data, &mut out.rnea, None, qd, &out.qdd, f_ext);
     // the 3n solves, LANES at a time: column c of [-d tau / d q, -d tau / d qd, I]
     for first in (0..3 * n).step_by(LANES) {
         for lane in 0..LANES {
