@@ -219,6 +219,8 @@ YZ = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
 # name, path, plane, joints locked at 0 (our lock_nonplanar), planar floating base:
 # None, ("root", LINK) for LoadOptions::floating_base, or ("joint", NAME) for a `floating` joint
 # of the file; the stored `options` are the LoadOptions the Rust test loads the file with.
+# urdfdom (Pinocchio's parser) reports biped.urdf's <capsule> collision shapes as errors and
+# drops them; only the geometry goes, the inertials (all the dynamics needs) are read.
 URDFS = [
     ("urdf_triple_pendulum_neg_y", "tests/data/triple_pendulum_neg_y.urdf", XZ, [], None),
     ("urdf_triple_pendulum_pos_y", "tests/data/triple_pendulum_pos_y.urdf", XZ, [], None),
