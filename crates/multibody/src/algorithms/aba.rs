@@ -17,13 +17,16 @@
 
 use crate::algorithms::kinematics::{joint_sin_cos, x_up_from};
 use crate::algorithms::rnea::ExternalForces;
+use crate::algorithms::short_chain::short_chain_fd;
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
 use crate::spatial::{ArticulatedInertia, Motion, Real};
 use nalgebra::DVector;
 
-/// Forward dynamics by ABA; result in `data.qdd`.
+/// Forward dynamics by ABA; result in `data.qdd`. A short chain of revolute joints on
+/// placements without rotation takes the fixed-size kernel of
+/// [`short_chain`](crate::algorithms::short_chain) instead (the same accelerations to rounding).
 pub fn aba<'a>(
     model: &Model,
     data: &'a mut Data,
@@ -37,8 +40,30 @@ pub fn aba<'a>(
     check_vec("qd", qd, n)?;
     check_vec("tau", tau, n)?;
     f_ext.check(n)?;
-    aba_passes(model, data, Some(q), qd, tau, f_ext)?;
+    match short_chain_fd(model, data, q, qd, tau, f_ext) {
+        Some(r) => r?,
+        None => aba_passes(model, data, Some(q), qd, tau, f_ext)?,
+    }
     Ok(&data.qdd)
+}
+
+/// [`aba`] by its three passes whatever the topology, for a caller that goes on to use the
+/// articulated inertias they leave in `data` (`U_i`, `1 / D_i`: the forward dynamics'
+/// derivatives).
+pub(crate) fn aba_articulated(
+    model: &Model,
+    data: &mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Result<()> {
+    let n = model.nv();
+    check_vec("q", q, n)?;
+    check_vec("qd", qd, n)?;
+    check_vec("tau", tau, n)?;
+    f_ext.check(n)?;
+    aba_passes(model, data, Some(q), qd, tau, f_ext)
 }
 
 /// ABA with poses already computed.

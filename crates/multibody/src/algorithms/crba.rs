@@ -124,22 +124,12 @@ fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: Option<&[Real]
             None => return false,
         },
     }
-    let (mut f0, mut f1, mut f2) = ([0.0; N], [0.0; N], [0.0; N]);
-    let mut icw = [Inertia::ZERO; N];
-    let mut acc = Inertia::ZERO;
-    for k in (0..N).rev() {
-        acc += inertia[k].transform_to_parent(&xw[k]);
-        icw[k] = acc;
-        let [x, y] = xw[k].r;
-        // F+ = I^c [1, y, -x]
-        f0[k] = fma(-acc.h[0], x, fma(-acc.h[1], y, acc.i_o));
-        f1[k] = fma(acc.m, y, -acc.h[1]);
-        f2[k] = fma(-acc.m, x, acc.h[0]);
-    }
+    let c = chain_composites(inertia, &xw);
+    let [f0, f1, f2] = &c.f;
     if let Some((first, rest)) = data.i_c_world.split_first_mut()
         && let Some(out) = rest.first_chunk_mut::<N>()
     {
-        (*first, *out) = (Inertia::ZERO, icw);
+        (*first, *out) = (Inertia::ZERO, c.composite);
     }
     let Some(h) = data.h.as_mut_slice().as_chunks_mut::<N>().0.first_chunk_mut::<N>() else {
         return false;
@@ -162,6 +152,37 @@ fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: Option<&[Real]
         h[c][c] = entry(c, c) + arm[c];
     }
     true
+}
+
+/// What the inward pass of a short unrotated revolute chain gives, in world coordinates about
+/// the world origin (index `i - 1` for body i): the bodies' inertias, the composites, and the
+/// components of `F+_i = I^c_i [1, y_i, -x_i]` (the joint axis with sigma = 1).
+pub(crate) struct ChainComposites<const N: usize> {
+    pub(crate) world: [Inertia; N],
+    pub(crate) composite: [Inertia; N],
+    pub(crate) f: [[Real; N]; 3],
+}
+
+/// The inward pass of the short-chain kernels at the world poses `xw` (bodies 1..=N).
+#[inline(always)]
+pub(crate) fn chain_composites<const N: usize>(
+    inertia: &[Inertia; N],
+    xw: &[Transform; N],
+) -> ChainComposites<N> {
+    let mut c =
+        ChainComposites { world: [Inertia::ZERO; N], composite: [Inertia::ZERO; N], f: [[0.0; N]; 3] };
+    let mut acc = Inertia::ZERO;
+    for k in (0..N).rev() {
+        let iw = inertia[k].transform_to_parent(&xw[k]);
+        c.world[k] = iw;
+        acc += iw;
+        c.composite[k] = acc;
+        let [x, y] = xw[k].r;
+        c.f[0][k] = fma(-acc.h[0], x, fma(-acc.h[1], y, acc.i_o));
+        c.f[1][k] = fma(acc.m, y, -acc.h[1]);
+        c.f[2][k] = fma(-acc.m, x, acc.h[0]);
+    }
+    c
 }
 
 /// CRBA with poses already computed (see the module documentation).

@@ -35,7 +35,7 @@
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
-use crate::algorithms::aba::aba;
+use crate::algorithms::aba::aba_articulated;
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
@@ -316,8 +316,8 @@ pub fn aba_derivatives(
             got: out.qdd.len(),
         });
     }
-    let qdd = aba(model, data, q, qd, tau, f_ext)?;
-    out.qdd.copy_from_slice(qdd.as_slice());
+    aba_articulated(model, data, q, qd, tau, f_ext)?;
+    out.qdd.copy_from_slice(data.qdd.as_slice());
     if out.rnea.dtau_dq.nrows() != n || out.rnea.s.len() != model.nb {
         return Err(crate::Error::SizeMismatch {
             what: "AbaDerivatives (made for another model)",
@@ -419,7 +419,7 @@ mod tests {
     use super::*;
     use crate::builder::{JointSpec, ModelBuilder};
     use crate::spatial::Inertia;
-    use crate::{crba, models, rnea};
+    use crate::{aba, crba, models, rnea};
 
     /// A tree of every joint kind on rotated placements, in a numbering that is not
     /// depth-first (body 4 hangs on body 1 after body 3 on body 2).

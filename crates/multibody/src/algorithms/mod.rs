@@ -9,3 +9,4 @@ pub mod kinematics;
 pub mod ltdl;
 pub mod momentum;
 pub mod rnea;
+pub(crate) mod short_chain;

@@ -1,0 +1,285 @@
+//! Forward dynamics of a short chain of revolute joints on placements without rotation (the
+//! usual planar linkage, up to [`SHORT_FD`] joints) on fixed-size arrays, in world coordinates.
+//!
+//! [`crate::aba`] hands such a chain here: at these sizes the ABA's set-up and its 3x3
+//! articulated inertias cost more than forming H and factoring it. With the summed-angle poses
+//! of [`summed_chain_poses`] (one block of sines and cosines) and every vector about the world
+//! origin (`S^w_i = sigma_i [1, y_i, -x_i]` for the joint at `(x_i, y_i)`):
+//!
+//! 1. inward: the bodies' world inertias `I^w_i`, the composites `I^c_i` and `F_i = I^c_i S^w_i`
+//!    ([`crate::algorithms::crba::chain_composites`], CRBA's short-chain kernel), and
+//!    `H_rc = S^w_r . F_c`;
+//! 2. outward, the bias: `v_i = v_(i-1) + S^w_i qd_i`, `a_i = a_(i-1) + v_i x S^w_i qd_i` from
+//!    `a_0 = -a_g`, `f_i = I^w_i a_i + v_i x* I^w_i v_i - f^ext_i`;
+//! 3. inward: `C_i = S^w_i . sum_(k >= i) f_k`, then `H qdd = tau - C` by the LTDL
+//!    factorisation from the tip (RBDA 6.5; a pivot is the ABA's `D_i` at the tip, so a
+//!    massless tip is caught at the same joint).
+//!
+//! Every sign is taken out as `H = D H+ D` with `D = diag(sigma)`: the solve runs on `H+` with
+//! `D (tau - C)` and multiplies the result by `D`.
+
+use crate::algorithms::crba::chain_composites;
+use crate::algorithms::kinematics::summed_chain_poses;
+use crate::algorithms::rnea::ExternalForces;
+use crate::data::Data;
+use crate::error::{Error, Result};
+use crate::model::Model;
+use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma};
+
+/// The longest chain that [`crate::aba`] gives to this kernel: beyond it the O(n^3)
+/// factorisation outgrows the ABA's O(n) passes (docs/benchmarks.md, "Measured choices").
+pub(crate) const SHORT_FD: usize = 8;
+
+/// One [`forward_dynamics`] instance per length (index N - 1).
+type FdFn = fn(&Model, &mut Data, &[Real], &[Real], &[Real], ExternalForces) -> Option<Result<()>>;
+const FD: [FdFn; SHORT_FD] = [
+    forward_dynamics::<1>,
+    forward_dynamics::<2>,
+    forward_dynamics::<3>,
+    forward_dynamics::<4>,
+    forward_dynamics::<5>,
+    forward_dynamics::<6>,
+    forward_dynamics::<7>,
+    forward_dynamics::<8>,
+];
+
+/// The kernel when the topology and the length of `q` call for it: `None` (nothing written but
+/// the poses' stamp) when it does not apply, so that the ABA's passes take the input.
+#[inline]
+pub(crate) fn short_chain_fd(
+    model: &Model,
+    data: &mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Option<Result<()>> {
+    let (t, n) = (&model.topology, model.nv());
+    if t.chain && t.unrotated_revolute && (1..=SHORT_FD).contains(&n) {
+        FD[n - 1](model, data, q, qd, tau, f_ext)
+    } else {
+        None
+    }
+}
+
+/// The steps of the module documentation for a chain of N joints: `data.qdd`, the poses and the
+/// body velocities `data.v` (body coordinates, as the ABA leaves them). `None` when an input
+/// has not N entries or a summed angle is not finite or out of the sine kernel's range.
+#[inline(never)]
+fn forward_dynamics<const N: usize>(
+    model: &Model,
+    data: &mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Option<Result<()>> {
+    let x_tree: &[Transform; N] = model.x_tree.get(1..)?.first_chunk()?;
+    let inertia: &[Inertia; N] = model.inertia.get(1..)?.first_chunk()?;
+    let arm: &[Real; N] = model.armature.get(1..)?.first_chunk()?;
+    let sign: &[Real; N] = model.topology.signs.first_chunk()?;
+    let (q, qd, tau): (&[Real; N], &[Real; N], &[Real; N]) =
+        (q.try_into().ok()?, qd.try_into().ok()?, tau.try_into().ok()?);
+    let mut xw = [Transform::IDENTITY; N];
+    summed_chain_poses(data, sign, q, x_tree, &mut xw)?;
+    let c = chain_composites(inertia, &xw);
+    // H+ (every sigma = 1), lower triangle by rows: h[r][k] for k <= r
+    let mut h = [[0.0; N]; N];
+    for r in 0..N {
+        let [x, y] = xw[r].r;
+        for k in r..N {
+            h[k][r] = fma(y, c.f[1][k], fma(-x, c.f[2][k], c.f[0][k]));
+        }
+        h[r][r] += arm[r];
+    }
+    // the bias forces outward, in world coordinates about the world origin
+    let g = model.gravity;
+    let (mut v, mut a) = (Motion::ZERO, Motion::new(0.0, -g[0], -g[1]));
+    let mut f = [Force::ZERO; N];
+    let v_body = data.v.get_mut(1..)?.first_chunk_mut::<N>()?;
+    for i in 0..N {
+        let [x, y] = xw[i].r;
+        let w = sign[i] * qd[i];
+        let s_qd = Motion::new(w, w * y, -w * x);
+        v += s_qd;
+        a += v.cross_motion(&s_qd);
+        v_body[i] = xw[i].apply_motion(&v);
+        let iw = &c.world[i];
+        let fi = iw.mul_motion(&a) + v.cross_force(&iw.mul_motion(&v));
+        f[i] = match f_ext {
+            ExternalForces::None => fi,
+            ExternalForces::World(fe) => fi - *fe.get(i)?,
+            ExternalForces::Body(fe) => fi - xw[i].inv_apply_force(fe.get(i)?),
+        };
+    }
+    // D (tau - C): S+_i . (the subtree's force)
+    let mut rhs = [0.0; N];
+    let mut fc = Force::ZERO;
+    for i in (0..N).rev() {
+        fc += f[i];
+        let [x, y] = xw[i].r;
+        rhs[i] = fma(sign[i], tau[i], -fma(y, fc.fx, fma(-x, fc.fy, fc.n)));
+    }
+    Some(solve_from_tip(&mut h, &mut rhs).map(|()| {
+        let qdd = &mut data.qdd.as_mut_slice()[..N];
+        for i in 0..N {
+            qdd[i] = sign[i] * rhs[i];
+        }
+    }))
+}
+
+/// `H x = b` for a dense symmetric `h` given by its lower triangle (`h[r][k]`, k <= r), by
+/// `H = L^T D L` with L unit lower triangular, factored from the last row (RBDA 6.5 for a
+/// chain); `b` becomes x. A pivot that is not positive (or NaN) is
+/// [`Error::SingularInertia`] at its joint.
+#[inline(always)]
+fn solve_from_tip<const N: usize>(h: &mut [[Real; N]; N], b: &mut [Real; N]) -> Result<()> {
+    for k in (0..N).rev() {
+        let d = h[k][k];
+        if !(d > 1e-300) {
+            return Err(Error::SingularInertia { index: k, pivot: d });
+        }
+        let di = 1.0 / d;
+        for i in (0..k).rev() {
+            let l = h[k][i] * di;
+            for j in 0..=i {
+                h[i][j] = fma(-l, h[k][j], h[i][j]);
+            }
+            h[k][i] = l;
+        }
+        h[k][k] = di;
+    }
+    // L^T z = b from the tip, z / D, then L x = z from the root
+    for k in (0..N).rev() {
+        let z = b[k];
+        for i in 0..k {
+            b[i] = fma(-h[k][i], z, b[i]);
+        }
+    }
+    for k in 0..N {
+        b[k] *= h[k][k];
+    }
+    for k in 0..N {
+        let mut x = b[k];
+        for i in 0..k {
+            x = fma(-h[k][i], b[i], x);
+        }
+        b[k] = x;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::aba::aba_articulated;
+    use crate::builder::{JointSpec, ModelBuilder};
+    use crate::{aba, models};
+
+    /// A chain of n revolute joints of mixed senses on unrotated placements, with armature and
+    /// unequal links, and a generator of states in [-2, 2].
+    fn chain(n: usize) -> Model {
+        let mut b = ModelBuilder::new();
+        let mut parent = "world".to_string();
+        for k in 0..n {
+            let name = format!("b{k}");
+            let spec = if k % 3 == 1 {
+                JointSpec::revolute_cw(&format!("j{k}"))
+            } else {
+                JointSpec::revolute(&format!("j{k}"))
+            };
+            let len = 0.2 + 0.05 * k as Real;
+            let spec =
+                spec.at(if k == 0 { 0.1 } else { len }, 0.02 * k as Real).armature(0.01 * (k % 2) as Real);
+            b.add_body(
+                &name,
+                &parent,
+                spec,
+                Inertia::new(0.5 + 0.3 * k as Real, [0.1, -0.03], 0.004 + 0.001 * k as Real),
+            )
+            .unwrap();
+            parent = name;
+        }
+        b.build().unwrap()
+    }
+
+    fn values(n: usize, seed: u64) -> Vec<Real> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                4.0 * ((s >> 11) as Real / (1u64 << 53) as Real) - 2.0
+            })
+            .collect()
+    }
+
+    /// The kernel against the ABA's passes on every length it takes, with and without external
+    /// forces: accelerations to 1e-12 of their scale, poses and body velocities to 1e-14.
+    #[test]
+    fn kernel_matches_the_passes() {
+        for n in 1..=SHORT_FD {
+            let m = chain(n);
+            let (mut dk, mut dp) = (Data::new(&m), Data::new(&m));
+            for seed in 0..6 {
+                let (q, qd, tau) = (values(n, seed), values(n, seed + 100), values(n, seed + 200));
+                let fv = values(3 * n, seed + 300);
+                let f: Vec<Force> = fv.chunks(3).map(|c| Force::new(c[0], c[1], c[2])).collect();
+                for f_ext in [ExternalForces::None, ExternalForces::World(&f), ExternalForces::Body(&f)] {
+                    let qdd = aba(&m, &mut dk, &q, &qd, &tau, f_ext).unwrap().clone();
+                    assert!(
+                        short_chain_fd(&m, &mut dk, &q, &qd, &tau, f_ext).is_some(),
+                        "n = {n}: the kernel applies"
+                    );
+                    aba_articulated(&m, &mut dp, &q, &qd, &tau, f_ext).unwrap();
+                    let scale = dp.qdd.amax().max(1.0);
+                    assert!((&qdd - &dp.qdd).amax() < 1e-12 * scale, "n = {n}: {qdd} vs {}", dp.qdd);
+                    for i in 1..=n {
+                        let (xk, xp) = (dk.x_world[i], dp.x_world[i]);
+                        assert!((xk.c - xp.c).abs() + (xk.s - xp.s).abs() < 1e-14, "n = {n}, body {i}");
+                        assert!(
+                            (xk.r[0] - xp.r[0]).abs() + (xk.r[1] - xp.r[1]).abs() < 1e-14,
+                            "n = {n}, body {i}"
+                        );
+                        let (vk, vp) = (dk.v[i], dp.v[i]);
+                        let dv = (vk.w - vp.w).abs() + (vk.vx - vp.vx).abs() + (vk.vy - vp.vy).abs();
+                        assert!(dv < 1e-13, "n = {n}, body {i}: {vk:?} vs {vp:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// A chain the kernel does not take (longer, or with a rotated placement) goes by the passes;
+    /// the factorisation solves and refuses a pivot that is not positive at its joint.
+    #[test]
+    fn kernel_scope_and_solve() {
+        let long = models::revolute_chain(SHORT_FD + 1);
+        let z = vec![0.1; SHORT_FD + 1];
+        assert!(short_chain_fd(&long, &mut Data::new(&long), &z, &z, &z, ExternalForces::None).is_none());
+        let mut b = ModelBuilder::new();
+        b.add_body(
+            "a",
+            "world",
+            JointSpec::revolute("j1").at_pose(0.0, 0.0, 0.3),
+            Inertia::new(1.0, [0.1, 0.0], 0.01),
+        )
+        .unwrap();
+        let rotated = b.build().unwrap();
+        assert!(
+            short_chain_fd(&rotated, &mut Data::new(&rotated), &[0.1], &[0.0], &[0.0], ExternalForces::None)
+                .is_none()
+        );
+        // the solve: H x = b against nalgebra's Cholesky, and a pivot that is not positive
+        // refused at its joint (the builder refuses models that would give one)
+        let h = [[4.0, 0.0, 0.0], [1.0, 3.0, 0.0], [0.5, -0.7, 2.0]];
+        let full = nalgebra::Matrix3::from_fn(|r, c| if c <= r { h[r][c] } else { h[c][r] });
+        let b = [1.0, -2.0, 0.5];
+        let x = full.cholesky().unwrap().solve(&nalgebra::Vector3::from(b));
+        let (mut hf, mut bf) = (h, b);
+        solve_from_tip(&mut hf, &mut bf).unwrap();
+        assert!((0..3).all(|k| (bf[k] - x[k]).abs() < 1e-15), "{bf:?} vs {x}");
+        let mut bad = [[1.0, 0.0], [2.0, 0.0]];
+        let r = solve_from_tip(&mut bad, &mut [1.0, 1.0]);
+        assert!(matches!(r, Err(Error::SingularInertia { index: 1, .. })), "{r:?}");
+    }
+}
