@@ -29,6 +29,8 @@
 //! - [`assembly`]: position (Newton / Gauss-Newton) and velocity assembly;
 //! - [`dynamics`]: forward dynamics by projection and by KKT, constraint forces, inverse
 //!   dynamics with an actuation map;
+//! - [`derivatives`](mod@derivatives): the partial derivatives of the projected forward dynamics and of
+//!   the constraint forces with respect to y, yd and tau;
 //! - [`simulate`]: stepping with Baumgarte stabilisation and projection.
 //!
 //! Every buffer lives in [`LoopData`], allocated once per model; evaluating the constraints,
@@ -38,6 +40,7 @@ pub(crate) mod dense;
 
 pub mod assembly;
 pub mod constraints;
+pub mod derivatives;
 pub mod dynamics;
 pub mod joints;
 pub mod mechanisms;
@@ -46,6 +49,7 @@ pub mod simulate;
 
 pub use assembly::{AssemblyOptions, assemble, assemble_velocities, project_positions, project_velocities};
 pub use constraints::{constraint_residual, evaluate_constraints};
+pub use derivatives::{LoopDerivatives, forward_dynamics_derivatives};
 pub use dynamics::{
     Actuation, InverseDynamicsResult, LoopDynamics, forward_dynamics, forward_dynamics_kkt, inverse_dynamics,
     solve_looped_dynamics,
