@@ -7,9 +7,9 @@ use planar_multibody::loops::mechanisms::{
     FourBar, five_bar, four_bar, four_bar_closed_form, four_bar_ladder, four_bar_ladder_configuration,
 };
 use planar_multibody::loops::{
-    Actuation, AssemblyOptions, LoopData, LoopSimOptions, LoopSimulator, assemble, assemble_velocities,
-    constraint_residual, evaluate_constraints, forward_dynamics, forward_dynamics_kkt, inverse_dynamics,
-    projection,
+    Actuation, AssemblyOptions, LoopData, LoopDerivatives, LoopSimOptions, LoopSimulator, assemble,
+    assemble_velocities, constraint_residual, evaluate_constraints, forward_dynamics,
+    forward_dynamics_derivatives, forward_dynamics_kkt, inverse_dynamics, projection,
 };
 use planar_multibody::loops::{project_positions, project_velocities};
 use planar_testkit::allocations as count;
@@ -37,6 +37,7 @@ fn loop_algorithms_do_not_allocate() {
         let mut act = Actuation::new(&model, &[model.joint_names_in_order()[0].as_str()], &[]).unwrap();
         let ydd = vec![0.3; ld.dof()];
         let mut sim = LoopSimulator::new(&model, LoopSimOptions::default());
+        let mut derivs = LoopDerivatives::new(&model);
         let mut control = |_: f64, _: &[f64], _: &[f64], tau: &mut [f64], _: &mut [f64]| tau[0] = 0.2;
         // warm up: the first calls choose the partition
         forward_dynamics(&model, &mut ld, &q, &qd, &tau, &[]).unwrap();
@@ -57,6 +58,7 @@ fn loop_algorithms_do_not_allocate() {
             assemble_velocities(&model, &mut ld, &q, &mut qd).unwrap();
             project_positions(&model, &mut ld, &mut q_p2, &AssemblyOptions::default()).unwrap();
             project_velocities(&model, &mut ld, &q, &mut qd).unwrap();
+            forward_dynamics_derivatives(&model, &mut ld, &mut derivs, &q, &qd, &tau).unwrap();
             for k in 0..10 {
                 sim.step(&model, k as f64 * 1e-3, &mut qs, &mut qds, &mut control).unwrap();
             }
