@@ -396,18 +396,19 @@ fn constraint_terms(model: &Model, ld: &LoopData, out: &mut LoopDerivatives, qd:
         out.rows.iter_mut().for_each(|r| *r = PointRow::default());
         add_point_rows(model, s_world, lj.body_b, fb.r, qd, qdd, 1.0, &mut out.rows);
         add_point_rows(model, s_world, lj.body_a, fa.r, qd, qdd, -1.0, &mut out.rows);
+        // the point rows' first constraint row (none for the prismatic normal row, which
+        // mixes them with its turning normal) and the force on B that weights their Hessians
         let lam = &ld.lambda;
         let (first, f) = match lj.kind {
-            LoopJointType::Revolute => (o, [lam[o], lam[o + 1]]),
-            LoopJointType::Weld => (o + 1, [lam[o + 1], lam[o + 2]]),
+            LoopJointType::Revolute => (Some(o), [lam[o], lam[o + 1]]),
+            LoopJointType::Weld => (Some(o + 1), [lam[o + 1], lam[o + 2]]),
             LoopJointType::Prismatic { axis } => {
                 let u = fa.inv_rotate(axis);
                 prismatic_terms(model, ld, out, l, u, qd);
-                let nvec = [-u[1], u[0]];
-                (usize::MAX, [lam[o + 1] * nvec[0], lam[o + 1] * nvec[1]])
+                (None, [-u[1] * lam[o + 1], u[0] * lam[o + 1]])
             }
         };
-        if first != usize::MAX {
+        if let Some(first) = first {
             for k in 0..n {
                 let r = out.rows[k];
                 for i in 0..2 {
