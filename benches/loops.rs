@@ -2,15 +2,20 @@
 //! versus the KKT (Lagrange multiplier) form, for the four-bar and ladders of N stacked
 //! four-bars (N = 1, 4, 16: 3N joints, 2N constraint rows, N degrees of freedom).
 //!
+//! Group `loop_derivatives`: the derivatives of the projected dynamics and of the constraint
+//! forces with respect to y, yd and tau (`forward_dynamics_derivatives`, which includes one
+//! forward dynamics) for the four-bar, the slider-crank and the five-bar.
+//!
 //! Run: `cargo bench --bench loops`.
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use planar::multibody::loops::mechanisms::{
-    FourBar, four_bar, four_bar_closed_form, four_bar_ladder, four_bar_ladder_configuration,
+    FourBar, five_bar, four_bar, four_bar_closed_form, four_bar_ladder, four_bar_ladder_configuration,
+    slider_crank,
 };
 use planar::multibody::loops::{
-    AssemblyOptions, LoopData, assemble, assemble_velocities, evaluate_constraints, forward_dynamics,
-    forward_dynamics_kkt, projection,
+    AssemblyOptions, LoopData, LoopDerivatives, assemble, assemble_velocities, evaluate_constraints,
+    forward_dynamics, forward_dynamics_derivatives, forward_dynamics_kkt, projection,
 };
 use planar::multibody::{Model, Real};
 use std::hint::black_box;
@@ -66,5 +71,38 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+fn bench_derivatives(c: &mut Criterion) {
+    let p = FourBar::default();
+    let mut group = c.benchmark_group("loop_derivatives");
+    let cases: Vec<(&str, Model, Vec<Real>)> = vec![
+        (
+            "four_bar",
+            four_bar(&p).expect("four-bar"),
+            four_bar_closed_form(&p, 0.7, true).expect("closes").to_vec(),
+        ),
+        ("slider_crank", slider_crank(0.3, 1.0, 0.1).expect("slider-crank"), vec![0.6, -0.8, 1.2]),
+        ("five_bar", five_bar(0.4, 0.3, 0.4).expect("five-bar"), vec![1.9, -1.2, 1.2, 1.2]),
+    ];
+    for (name, model, q0) in &cases {
+        let (mut ld, q, qd, tau) = state(model, q0.clone());
+        let mut out = LoopDerivatives::new(model);
+        group.bench_function(BenchmarkId::new("derivatives", name), |b| {
+            b.iter(|| {
+                forward_dynamics_derivatives(
+                    model,
+                    &mut ld,
+                    &mut out,
+                    black_box(&q),
+                    black_box(&qd),
+                    black_box(&tau),
+                )
+                .expect("derivatives");
+                out.dydd_dy()[(0, 0)]
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_derivatives);
 criterion_main!(benches);
