@@ -597,3 +597,63 @@ fn copy_column(ld: &LoopData, out: &mut LoopDerivatives, which: Column) {
         lam[(r, c)] = v;
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algorithms::kinematics::poses;
+    use crate::builder::{JointSpec, ModelBuilder};
+    use crate::data::Data;
+    use crate::spatial::Inertia;
+
+    /// The point terms of a chain of revolute joints of both senses against the closed forms
+    /// `d^2 p / dq_j dq_k = -s_j s_k (p - o_deeper)` and
+    /// `d^3 p / dq_j^2 dq_k = -s_a s_b s_c z x (p - o_deepest)` (s the joints' senses, o their
+    /// world origins), written from the geometry alone.
+    #[test]
+    fn point_terms_of_a_revolute_chain_match_the_closed_forms() {
+        let mut b = ModelBuilder::new();
+        let joints = [JointSpec::revolute("j0"), JointSpec::revolute_cw("j1"), JointSpec::revolute("j2")];
+        let mut parent = "world".to_string();
+        for (i, j) in joints.into_iter().enumerate() {
+            let name = format!("b{i}");
+            b.add_body(
+                &name,
+                &parent,
+                j.at_pose(0.7, 0.2 * i as Real, 0.3),
+                Inertia::new(1.0, [0.2, 0.0], 0.01),
+            )
+            .expect("valid");
+            parent = name;
+        }
+        let model = b.build().expect("valid");
+        let mut data = Data::new(&model);
+        let q = [0.4, -1.1, 0.8];
+        poses(&model, &mut data, &q);
+        let s_world: Vec<Motion> = (0..model.nb)
+            .map(|i| if i == 0 { Motion::ZERO } else { model.joint_type[i].world_s(&data.x_world[i]) })
+            .collect();
+        let sense = [1.0, -1.0, 1.0];
+        let origin = |i: usize| data.x_world[i + 1].r;
+        let p = data.x_world[3].inv_apply_point([0.5, -0.2]);
+        let zx = |a: [Real; 2]| [-a[1], a[0]];
+        for j in 0..3 {
+            let mut e = [0.0; 3];
+            e[j] = 1.0;
+            let mut rows = vec![PointRow::default(); 3];
+            add_point_rows(&model, &s_world, 3, p, &e, &e, 1.0, &mut rows);
+            for k in 0..3 {
+                let o = origin(j.max(k));
+                let d2 = [-sense[j] * sense[k] * (p[0] - o[0]), -sense[j] * sense[k] * (p[1] - o[1])];
+                let deepest = origin(j.max(k));
+                let d3 = zx([p[0] - deepest[0], p[1] - deepest[1]]);
+                let s3 = -sense[j] * sense[j] * sense[k];
+                for i in 0..2 {
+                    assert!((rows[k].d2_qd[i] - d2[i]).abs() < 1e-14, "d2 p / dq{j} dq{k}");
+                    assert!((rows[k].d2_qdd[i] - d2[i]).abs() < 1e-14);
+                    assert!((rows[k].d3[i] - s3 * d3[i]).abs() < 1e-14, "d3 p / dq{j}^2 dq{k}");
+                }
+            }
+        }
+    }
+}
