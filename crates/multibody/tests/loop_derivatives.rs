@@ -266,6 +266,30 @@ fn derivatives_match_central_differences() {
     );
 }
 
+/// The five-bar with its two motors as the independent coordinates (the user's choice, as a
+/// controller would command them): the derivatives are taken in those coordinates and match
+/// central differences in them to 1e-8.
+#[test]
+fn five_bar_in_its_motor_coordinates() {
+    let model = five_bar(0.4, 0.3, 0.4).unwrap();
+    let motors = Independent::named(&model, &["motor_left", "motor_right"]).unwrap();
+    let mut ld = LoopData::with_independent(&model, motors).unwrap();
+    let mut q = vec![1.9, -1.2, 1.2, 1.2];
+    assemble(&model, &mut ld, &mut q, &tight()).unwrap();
+    let mut qd = vec![0.7, 0.0, -0.4, 0.0];
+    assemble_velocities(&model, &mut ld, &q, &mut qd).unwrap();
+    let c = Case { name: "five-bar (motors)".into(), model, q, qd, tau: vec![0.05, 0.0, -0.03, 0.0] };
+    let mut out = LoopDerivatives::new(&c.model);
+    forward_dynamics_derivatives(&c.model, &mut ld, &mut out, &c.q, &c.qd, &c.tau).unwrap();
+    assert_eq!(ld.y_idx, vec![0, 2]);
+    for (which, got, h) in [(0, out.dydd_dy(), 1e-5), (1, out.dydd_dyd(), 1e-3), (2, out.dydd_dtau(), 1e-3)] {
+        let (dy, dl, _, _) = central(&c.model, &ld.y_idx, &c, which, h);
+        assert!(rel(got, &dy) < 1e-8, "ydd {which}: {:.2e}", rel(got, &dy));
+        let got_l = [out.dlambda_dy(), out.dlambda_dyd(), out.dlambda_dtau()][which];
+        assert!(rel(got_l, &dl) < 1e-8, "lambda {which}: {:.2e}", rel(got_l, &dl));
+    }
+}
+
 /// The error of the central differences against the analytic derivatives over steps 1e-2 ..
 /// 1e-9. With respect to y: truncation (h^2) on the large side, rounding (1/h) on the small
 /// side, the smallest at 1e-5 or 1e-6 and there below 1e-7 (ydd and lambda). With respect to
