@@ -325,6 +325,7 @@ fn add_point_rows(
     let (mut v_qd, mut v_qdd, mut bc) = ([0.0; 2], [0.0; 2], [0.0; 2]);
     let (mut s_qd, mut s_qdd, mut bw) = (0.0, 0.0, 0.0);
     let zx = |a: [Real; 2]| [-a[1], a[0]];
+    // from the body to the root: the sums over the joints at or below k grow as k moves up
     let mut j = body;
     while j != 0 {
         let k = j - 1;
@@ -469,6 +470,7 @@ fn prismatic_terms(
             -w_u * wk * nd - w_u * dot(u, r.c) - wk * dot(u, dd_u) + dot(nv, d2)
         };
         out.kdot[(row, k)] = hess(om, dd_qd, r.d2_qd);
+        // d^3 (n . d)[qd, qd, e_k] by Leibniz, with dn = -W u, d^2 n = -W W' n, d^3 n = W W' W'' u
         let d3 = om * om * wk * ud
             - om * om * dot(nv, r.c)
             - 2.0 * om * wk * dot(nv, dd_qd)
