@@ -228,7 +228,10 @@ fn derivatives_against_central_differences() {
     let args = ["dynamics", &file, "--q", "0.3,-0.5,0.8", "--qd", "0.2,1,-0.4"];
     let inv = json(&[&args[..], &["--qdd", "0.5,-0.1,0.05", "--derivatives", "--json"]].concat());
     let fwd = json(&[&args[..], &["--tau", "0.5,-0.1,0.05", "--derivatives", "--json"]].concat());
-    let h = 1e-6;
+    // central differences carry the rounding of the outputs (about 1e-13 of |qdd| ~ 100 over h)
+    // and a truncation of order h^2: at h = 1e-5 both are near 1e-8, so the tolerance is
+    // relative to the column's scale
+    let h = 1e-5;
     // (key, output, variable): the output at a perturbed input
     for (key, doc) in
         [("drnea_dq", &inv), ("drnea_dqd", &inv), ("daba_dq", &fwd), ("daba_dqd", &fwd), ("daba_dtau", &fwd)]
@@ -250,10 +253,11 @@ fn derivatives_against_central_differences() {
                 }
             };
             let want = (at(1.0) - at(-1.0)) / (2.0 * h);
+            let scale = want.amax();
             for i in 0..3 {
                 let got = vec(&rows[i])[j];
                 assert!(
-                    (got - want[i]).abs() <= 1e-7 * (1.0 + want[i].abs()),
+                    (got - want[i]).abs() <= 1e-7 * (1.0 + scale),
                     "{key}[{i}][{j}]: {got} against {}",
                     want[i]
                 );

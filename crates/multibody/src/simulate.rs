@@ -23,8 +23,7 @@
 //! without contacts; a [`Simulation`] (or [`simulate`], its passive case) records a [`Trace`].
 
 use crate::actuation::{Actuation, joint_efforts, saturate};
-use crate::algorithms::aba::aba_unchecked;
-use crate::algorithms::kinematics::poses;
+use crate::algorithms::aba::aba;
 use crate::algorithms::ltdl::forward_dynamics_crba;
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
@@ -147,8 +146,7 @@ impl Simulator {
         }
         match self.options.solver {
             Solver::Aba => {
-                poses(model, &mut self.data, q);
-                aba_unchecked(model, &mut self.data, qd, &self.tau_eff, f_ext)?;
+                aba(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;
             }
             Solver::Crba => {
                 forward_dynamics_crba(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;

@@ -42,7 +42,7 @@ pub fn aba<'a>(
     f_ext.check(n)?;
     match short_chain_fd(model, data, q, qd, tau, f_ext) {
         Some(r) => r?,
-        None => aba_passes(model, data, Some(q), qd, tau, f_ext)?,
+        None => aba_passes(model, data, q, qd, tau, f_ext)?,
     }
     Ok(&data.qdd)
 }
@@ -63,33 +63,20 @@ pub(crate) fn aba_articulated(
     check_vec("qd", qd, n)?;
     check_vec("tau", tau, n)?;
     f_ext.check(n)?;
-    aba_passes(model, data, Some(q), qd, tau, f_ext)
+    aba_passes(model, data, q, qd, tau, f_ext)
 }
 
-/// ABA with poses already computed.
-pub(crate) fn aba_unchecked(
-    model: &Model,
-    data: &mut Data,
-    qd: &[Real],
-    tau: &[Real],
-    f_ext: ExternalForces,
-) -> Result<()> {
-    aba_passes(model, data, None, qd, tau, f_ext)
-}
-
-/// The three passes; with `q` given the poses are formed in the first.
+/// The three passes, the poses formed in the first.
 #[inline(always)]
 fn aba_passes(
     model: &Model,
     data: &mut Data,
-    q: Option<&[Real]>,
+    q: &[Real],
     qd: &[Real],
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<()> {
-    if let Some(q) = q {
-        joint_sin_cos(data, q);
-    }
+    joint_sin_cos(data, q);
     let nb = model.nb;
     // local slices of the disjoint fields, cut to the loops' length: their pointers stay in
     // registers through the loops instead of being reloaded from `data` after every store
@@ -105,20 +92,14 @@ fn aba_passes(
         &model.x_tree[..nb],
         &model.armature[..nb],
     );
-    let (qd, tau) = (&qd[..nb - 1], &tau[..nb - 1]);
+    let (q, qd, tau) = (&q[..nb - 1], &qd[..nb - 1], &tau[..nb - 1]);
     v_all[0] = Motion::ZERO;
     for i in 1..nb {
         let p = parent[i];
         let jt = joint[i];
-        let x = match q {
-            Some(q) => {
-                let x = x_up_from(jt, q[i - 1], sin_q[i - 1], cos_q[i - 1], &x_tree[i]);
-                x_up[i] = x;
-                x_world[i] = x.compose(&x_world[p]);
-                x
-            }
-            None => x_up[i],
-        };
+        let x = x_up_from(jt, q[i - 1], sin_q[i - 1], cos_q[i - 1], &x_tree[i]);
+        x_up[i] = x;
+        x_world[i] = x.compose(&x_world[p]);
         let mut v = x.apply_motion(&v_all[p]);
         jt.add_s(&mut v, qd[i - 1]);
         v_all[i] = v;

@@ -87,7 +87,7 @@ fn columns_mut<const N: usize>(h: &mut [Real]) -> Option<&mut [[Real; N]; N]> {
 /// (docs/benchmarks.md). Same arithmetic as the tree path, so the test below
 /// (its twin) covers it too.
 #[inline(never)]
-fn factor_fixed<const N: usize>(h: &mut [Real]) -> Result<()> {
+pub(crate) fn factor_fixed<const N: usize>(h: &mut [Real]) -> Result<()> {
     let Some(c) = columns_mut::<N>(h) else {
         return Err(Error::SizeMismatch { what: "H", expected: N * N, got: h.len() });
     };
@@ -111,7 +111,7 @@ fn factor_fixed<const N: usize>(h: &mut [Real]) -> Result<()> {
 /// [`ltdl_solve`] for a chain of N < 8 joints on a fixed-size array (unrolled, as
 /// [`factor_fixed`]; its twin is the general chain loop, compared in the test below).
 #[inline(never)]
-fn solve_fixed<const N: usize>(l: &[Real], b: &mut [Real]) {
+pub(crate) fn solve_fixed<const N: usize>(l: &[Real], b: &mut [Real]) {
     let (Some(c), Some(b)) = (columns::<N>(l), b.first_chunk_mut::<N>()) else {
         return;
     };

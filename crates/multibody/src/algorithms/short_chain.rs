@@ -11,18 +11,18 @@
 //!    `H_rc = S^w_r . F_c`;
 //! 2. outward, the bias: `v_i = v_(i-1) + S^w_i qd_i`, `a_i = a_(i-1) + v_i x S^w_i qd_i` from
 //!    `a_0 = -a_g`, `f_i = I^w_i a_i + v_i x* I^w_i v_i - f^ext_i`;
-//! 3. inward: `C_i = S^w_i . sum_(k >= i) f_k`, then `H qdd = tau - C` by the LTDL
-//!    factorisation from the tip (RBDA 6.5; a pivot is the ABA's `D_i` at the tip, so a
-//!    massless tip is caught at the same joint).
+//! 3. inward: `C_i = S^w_i . sum_(k >= i) f_k`, then `H qdd = tau - C` by `ltdl`'s fixed-size
+//!    factorisation from the tip (RBDA 6.5; its pivots are the ABA's `D_i`).
 //!
 //! Every sign is taken out as `H = D H+ D` with `D = diag(sigma)`: the solve runs on `H+` with
 //! `D (tau - C)` and multiplies the result by `D`.
 
 use crate::algorithms::crba::chain_composites;
 use crate::algorithms::kinematics::summed_chain_poses;
+use crate::algorithms::ltdl::{factor_fixed, solve_fixed};
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::model::Model;
 use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma};
 
@@ -83,7 +83,8 @@ fn forward_dynamics<const N: usize>(
     let mut xw = [Transform::IDENTITY; N];
     summed_chain_poses(data, sign, q, x_tree, &mut xw)?;
     let c = chain_composites(inertia, &xw);
-    // H+ (every sigma = 1), lower triangle by rows: h[r][k] for k <= r
+    // H+ (every sigma = 1), as `ltdl`'s fixed-size factorisation reads it: h[k][r] = H+_kr
+    // for r <= k
     let mut h = [[0.0; N]; N];
     for r in 0..N {
         let [x, y] = xw[r].r;
@@ -120,53 +121,16 @@ fn forward_dynamics<const N: usize>(
         let [x, y] = xw[i].r;
         rhs[i] = fma(sign[i], tau[i], -fma(y, fc.fx, fma(-x, fc.fy, fc.n)));
     }
-    Some(solve_from_tip(&mut h, &mut rhs).map(|()| {
-        let qdd = &mut data.qdd.as_mut_slice()[..N];
-        for i in 0..N {
-            qdd[i] = sign[i] * rhs[i];
-        }
-    }))
-}
-
-/// `H x = b` for a dense symmetric `h` given by its lower triangle (`h[r][k]`, k <= r), by
-/// `H = L^T D L` with L unit lower triangular, factored from the last row (RBDA 6.5 for a
-/// chain); `b` becomes x. A pivot that is not positive (or NaN) is
-/// [`Error::SingularInertia`] at its joint.
-#[inline(always)]
-fn solve_from_tip<const N: usize>(h: &mut [[Real; N]; N], b: &mut [Real; N]) -> Result<()> {
-    for k in (0..N).rev() {
-        let d = h[k][k];
-        if !(d > 1e-300) {
-            return Err(Error::SingularInertia { index: k, pivot: d });
-        }
-        let di = 1.0 / d;
-        for i in (0..k).rev() {
-            let l = h[k][i] * di;
-            for j in 0..=i {
-                h[i][j] = fma(-l, h[k][j], h[i][j]);
-            }
-            h[k][i] = l;
-        }
-        h[k][k] = di;
+    // H+ = L^T D L from the tip (its pivots are the ABA's D_i), then the two triangular solves
+    if let Err(e) = factor_fixed::<N>(h.as_flattened_mut()) {
+        return Some(Err(e));
     }
-    // L^T z = b from the tip, z / D, then L x = z from the root
-    for k in (0..N).rev() {
-        let z = b[k];
-        for i in 0..k {
-            b[i] = fma(-h[k][i], z, b[i]);
-        }
+    solve_fixed::<N>(h.as_flattened(), &mut rhs);
+    let qdd = &mut data.qdd.as_mut_slice()[..N];
+    for i in 0..N {
+        qdd[i] = sign[i] * rhs[i];
     }
-    for k in 0..N {
-        b[k] *= h[k][k];
-    }
-    for k in 0..N {
-        let mut x = b[k];
-        for i in 0..k {
-            x = fma(-h[k][i], b[i], x);
-        }
-        b[k] = x;
-    }
-    Ok(())
+    Some(Ok(()))
 }
 
 #[cfg(test)]
@@ -249,10 +213,9 @@ mod tests {
         }
     }
 
-    /// A chain the kernel does not take (longer, or with a rotated placement) goes by the passes;
-    /// the factorisation solves and refuses a pivot that is not positive at its joint.
+    /// A chain the kernel does not take (longer, or with a rotated placement) goes by the passes.
     #[test]
-    fn kernel_scope_and_solve() {
+    fn kernel_scope() {
         let long = models::revolute_chain(SHORT_FD + 1);
         let z = vec![0.1; SHORT_FD + 1];
         assert!(short_chain_fd(&long, &mut Data::new(&long), &z, &z, &z, ExternalForces::None).is_none());
@@ -269,17 +232,5 @@ mod tests {
             short_chain_fd(&rotated, &mut Data::new(&rotated), &[0.1], &[0.0], &[0.0], ExternalForces::None)
                 .is_none()
         );
-        // the solve: H x = b against nalgebra's Cholesky, and a pivot that is not positive
-        // refused at its joint (the builder refuses models that would give one)
-        let h = [[4.0, 0.0, 0.0], [1.0, 3.0, 0.0], [0.5, -0.7, 2.0]];
-        let full = nalgebra::Matrix3::from_fn(|r, c| if c <= r { h[r][c] } else { h[c][r] });
-        let b = [1.0, -2.0, 0.5];
-        let x = full.cholesky().unwrap().solve(&nalgebra::Vector3::from(b));
-        let (mut hf, mut bf) = (h, b);
-        solve_from_tip(&mut hf, &mut bf).unwrap();
-        assert!((0..3).all(|k| (bf[k] - x[k]).abs() < 1e-15), "{bf:?} vs {x}");
-        let mut bad = [[1.0, 0.0], [2.0, 0.0]];
-        let r = solve_from_tip(&mut bad, &mut [1.0, 1.0]);
-        assert!(matches!(r, Err(Error::SingularInertia { index: 1, .. })), "{r:?}");
     }
 }
