@@ -31,12 +31,17 @@
 //! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd`; each of the
 //! 3n columns is one solve with H by the ABA's inward and outward passes on the articulated
 //! inertias it left (RBDA table 7.1 with no velocity, gravity or external force), O(n) each,
-//! four side by side in vector lanes, so O(n^2) in all ([`aba_derivatives`]).
+//! four side by side in vector lanes, so O(n^2) in all ([`aba_derivatives`]). A chain of fewer
+//! than 8 joints that `aba` gives to its fixed-size kernel solves with H's LTDL factor instead
+//! (O(n^2) per column, cheaper than the passes at those sizes).
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
-use crate::algorithms::aba::aba_articulated;
+use crate::algorithms::aba::{aba, aba_articulated};
+use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
+use crate::algorithms::ltdl::{ltdl_factor, solve_unchecked};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
+use crate::algorithms::short_chain::short_chain_applies;
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
@@ -316,7 +321,16 @@ pub fn aba_derivatives(
             got: out.qdd.len(),
         });
     }
-    aba_articulated(model, data, q, qd, tau, f_ext)?;
+    // a short chain below 8 joints (where `ltdl` factors and solves on fixed-size arrays): the
+    // forward dynamics by its fixed-size kernel and the solves with H's factor, cheaper than
+    // the passes there (docs/benchmarks.md, "Measured choices"); otherwise the ABA's passes,
+    // whose articulated inertias the solves reuse
+    let dense = short_chain_applies(model) && n < 8;
+    if dense {
+        aba(model, data, q, qd, tau, f_ext)?;
+    } else {
+        aba_articulated(model, data, q, qd, tau, f_ext)?;
+    }
     out.qdd.copy_from_slice(data.qdd.as_slice());
     if out.rnea.dtau_dq.nrows() != n || out.rnea.s.len() != model.nb {
         return Err(crate::Error::SizeMismatch {
@@ -328,6 +342,29 @@ pub fn aba_derivatives(
     check_vec("qdd", &out.qdd, n)?;
     // at the ABA's poses; the RNEA's passes leave its articulated inertias in `data` as they were
     derivatives_unchecked(model, data, &mut out.rnea, None, qd, &out.qdd, f_ext);
+    if dense {
+        // H at the same poses, its factor, and the 3n columns solved in place
+        if !short_chain_crba(model, data, None) {
+            crba_unchecked(model, data);
+        }
+        data.l.copy_from(&data.h);
+        ltdl_factor(model, &mut data.l)?;
+        for c in 0..n {
+            for (dst, src) in [(&mut out.dqdd_dq, &out.rnea.dtau_dq), (&mut out.dqdd_dqd, &out.rnea.dtau_dqd)]
+            {
+                let col = &mut dst.as_mut_slice()[c * n..(c + 1) * n];
+                for (d, s) in col.iter_mut().zip(&src.as_slice()[c * n..(c + 1) * n]) {
+                    *d = -s;
+                }
+                solve_unchecked(model, &data.l, col);
+            }
+            let col = &mut out.dqdd_dtau.as_mut_slice()[c * n..(c + 1) * n];
+            col.fill(0.0);
+            col[c] = 1.0;
+            solve_unchecked(model, &data.l, col);
+        }
+        return Ok(());
+    }
     // the 3n solves, LANES at a time: column c of [-d tau / d q, -d tau / d qd, I]
     for first in (0..3 * n).step_by(LANES) {
         for lane in 0..LANES {
@@ -419,7 +456,7 @@ mod tests {
     use super::*;
     use crate::builder::{JointSpec, ModelBuilder};
     use crate::spatial::Inertia;
-    use crate::{aba, crba, models, rnea};
+    use crate::{crba, models, rnea};
 
     /// A tree of every joint kind on rotated placements, in a numbering that is not
     /// depth-first (body 4 hangs on body 1 after body 3 on body 2).

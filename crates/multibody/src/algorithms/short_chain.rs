@@ -54,12 +54,14 @@ pub(crate) fn short_chain_fd(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Option<Result<()>> {
-    let (t, n) = (&model.topology, model.nv());
-    if t.chain && t.unrotated_revolute && (1..=SHORT_FD).contains(&n) {
-        FD[n - 1](model, data, q, qd, tau, f_ext)
-    } else {
-        None
-    }
+    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext) } else { None }
+}
+
+/// Whether `model` is a chain this kernel takes (its inputs may still send it to the passes).
+#[inline]
+pub(crate) fn short_chain_applies(model: &Model) -> bool {
+    let t = &model.topology;
+    t.chain && t.unrotated_revolute && (1..=SHORT_FD).contains(&model.nv())
 }
 
 /// The steps of the module documentation for a chain of N joints: `data.qdd`, the poses and the
