@@ -85,8 +85,9 @@ pub struct Coupling {
 /// What the algorithms need to know about the shape of a tree, decided once when the model is
 /// built: whether it is a serial chain, whether every joint is revolute on a placement without
 /// rotation (a chain of such joints takes each body's angle as the sum of the joint angles),
-/// the joints' senses, each body's depth and, where the bodies of a subtree are numbered
-/// consecutively (depth-first numbering, as the URDF loader gives), its range.
+/// the joints' senses, each body's depth, where the bodies of a subtree are numbered
+/// consecutively (depth-first numbering, as the URDF loader gives) its range, and from which
+/// joint the poses need sines and cosines.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Topology {
     pub(crate) chain: bool,
@@ -95,6 +96,9 @@ pub struct Topology {
     pub(crate) depth: Vec<usize>,
     pub(crate) subtree_end: Vec<usize>,
     pub(crate) subtree_contiguous: Vec<bool>,
+    /// The first joint variable whose sine and cosine the poses use: the leading prismatic
+    /// joints (a floating base's x and y) need none.
+    pub(crate) trig_from: usize,
 }
 
 impl Topology {
@@ -126,7 +130,8 @@ impl Topology {
             size[p] += size[i];
         }
         let subtree_contiguous = (0..nb).map(|i| subtree_end[i] - i == size[i]).collect();
-        Topology { chain, unrotated_revolute, signs, depth, subtree_end, subtree_contiguous }
+        let trig_from = (1..nb).take_while(|&i| matches!(joint_type[i], JointType::Prismatic { .. })).count();
+        Topology { chain, unrotated_revolute, signs, depth, subtree_end, subtree_contiguous, trig_from }
     }
 
     /// Whether every body hangs on the one before it (`parent(i) = i - 1`).

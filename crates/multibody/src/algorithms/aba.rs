@@ -76,7 +76,7 @@ fn aba_passes(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<()> {
-    joint_sin_cos(data, q);
+    joint_sin_cos(model, data, q);
     let nb = model.nb;
     // local slices of the disjoint fields, cut to the loops' length: their pointers stay in
     // registers through the loops instead of being reloaded from `data` after every store

@@ -62,7 +62,7 @@ pub fn forward_kinematics_acc(
 
 #[inline]
 pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
-    joint_sin_cos(data, q);
+    joint_sin_cos(model, data, q);
     let nb = model.nb;
     // the parent's pose from registers when it is the body just done (along a chain and along
     // every chain segment of a tree: no wait on a store and its reload per body), from memory
@@ -124,12 +124,14 @@ pub(crate) fn summed_chain_poses<const N: usize>(
     Some(())
 }
 
-/// `data.sin_q`, `data.cos_q` for every joint variable, in one vectorised pass.
+/// `data.sin_q`, `data.cos_q` for the joint variables from the model's first revolute one (the
+/// leading prismatic joints use neither), in one vectorised pass.
 #[inline(always)]
-pub(crate) fn joint_sin_cos(data: &mut Data, q: &[Real]) {
+pub(crate) fn joint_sin_cos(model: &Model, data: &mut Data, q: &[Real]) {
     // every computation of the poses from q starts here: the poses get a new stamp
     let _ = data.new_poses();
-    trig::sin_cos_slice(q, &mut data.sin_q, &mut data.cos_q);
+    let k = model.topology.trig_from.min(q.len());
+    trig::sin_cos_slice(&q[k..], &mut data.sin_q[k..], &mut data.cos_q[k..]);
 }
 
 /// `x_up[i] = X_J(q_i) x_tree[i]` from the joint's type, variable, and the sine and cosine of

@@ -64,7 +64,7 @@ pub(crate) fn rnea_passes(
 ) {
     let g = if gravity { model.gravity } else { [0.0, 0.0] };
     if let Some(q) = q {
-        joint_sin_cos(data, q);
+        joint_sin_cos(model, data, q);
     }
     let nb = model.nb;
     // local slices of the disjoint fields: their pointers and lengths stay in registers through
