@@ -23,7 +23,7 @@
 //! without contacts; a [`Simulation`] (or [`simulate`], its passive case) records a [`Trace`].
 
 use crate::actuation::{Actuation, joint_efforts, saturate};
-use crate::algorithms::aba::aba;
+use crate::algorithms::aba::aba_unchecked;
 use crate::algorithms::ltdl::forward_dynamics_crba;
 use crate::algorithms::rnea::ExternalForces;
 use crate::data::Data;
@@ -146,7 +146,7 @@ impl Simulator {
         }
         match self.options.solver {
             Solver::Aba => {
-                aba(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;
+                aba_unchecked(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;
             }
             Solver::Crba => {
                 forward_dynamics_crba(model, &mut self.data, q, qd, &self.tau_eff, f_ext)?;

@@ -35,16 +35,25 @@ pub fn aba<'a>(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<&'a DVector<Real>> {
-    let n = model.nv();
-    check_vec("q", q, n)?;
-    check_vec("qd", qd, n)?;
-    check_vec("tau", tau, n)?;
-    f_ext.check(n)?;
-    match short_chain_fd(model, data, q, qd, tau, f_ext) {
-        Some(r) => r?,
-        None => aba_passes(model, data, q, qd, tau, f_ext)?,
-    }
+    check_inputs(model, q, qd, tau, f_ext)?;
+    aba_unchecked(model, data, q, qd, tau, f_ext)?;
     Ok(&data.qdd)
+}
+
+/// [`aba`] after its checks: for the simulator's stages, whose state may stop being finite
+/// within a step (the simulator reports that after the step).
+pub(crate) fn aba_unchecked(
+    model: &Model,
+    data: &mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Result<()> {
+    match short_chain_fd(model, data, q, qd, tau, f_ext) {
+        Some(r) => r,
+        None => aba_passes(model, data, q, qd, tau, f_ext),
+    }
 }
 
 /// [`aba`] by its three passes whatever the topology, for a caller that goes on to use the
@@ -58,12 +67,17 @@ pub(crate) fn aba_articulated(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<()> {
+    check_inputs(model, q, qd, tau, f_ext)?;
+    aba_passes(model, data, q, qd, tau, f_ext)
+}
+
+/// The inputs of a forward dynamics: each vector of the model's length with finite entries.
+fn check_inputs(model: &Model, q: &[Real], qd: &[Real], tau: &[Real], f_ext: ExternalForces) -> Result<()> {
     let n = model.nv();
     check_vec("q", q, n)?;
     check_vec("qd", qd, n)?;
     check_vec("tau", tau, n)?;
-    f_ext.check(n)?;
-    aba_passes(model, data, q, qd, tau, f_ext)
+    f_ext.check(n)
 }
 
 /// The three passes, the poses formed in the first.

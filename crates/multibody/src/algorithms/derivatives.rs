@@ -340,7 +340,8 @@ pub fn aba_derivatives(
         });
     }
     check_vec("qdd", &out.qdd, n)?;
-    // at the ABA's poses; the RNEA's passes leave its articulated inertias in `data` as they were
+    // at the forward dynamics' poses; the RNEA's passes leave the ABA's articulated inertias in
+    // `data` as they were
     derivatives_unchecked(model, data, &mut out.rnea, None, qd, &out.qdd, f_ext);
     if dense {
         // H at the same poses, its factor, and the 3n columns solved in place
