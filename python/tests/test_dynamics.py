@@ -159,7 +159,16 @@ MECHANISMS = {
 }
 
 
-@pytest.mark.parametrize("case", REFERENCE["cases"], ids=lambda c: c["mechanism"])
+# the built-in models' cases; the random trees and the URDFs of the same file are checked by
+# tests/pinocchio_reference.rs
+MODEL_CASES = [c for c in REFERENCE["cases"] if c["mechanism"] in MECHANISMS]
+
+
+def test_reference_holds_every_built_in_model():
+    assert {c["mechanism"] for c in MODEL_CASES} == set(MECHANISMS)
+
+
+@pytest.mark.parametrize("case", MODEL_CASES, ids=lambda c: c["mechanism"])
 def test_against_pinocchio_reference_values(case):
     model = MECHANISMS[case["mechanism"]]()
     data = model.data()
