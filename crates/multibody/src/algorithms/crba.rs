@@ -16,8 +16,9 @@
 //!
 //! - **any tree** ([`crba_unchecked`]): the poses of [`poses`], one inward pass ([`inward`]:
 //!   a composite goes to its parent in registers along every chain segment), and the entries:
-//!   a branched tree walks each body's ancestors and writes only the entries between a body and
-//!   its ancestors (the others are zero from `Data::new`); a serial chain, whose ancestors of i
+//!   a branched tree walks each body's ancestors (a body and its child numbered next in one walk,
+//!   which gives both columns) and writes only the entries between a body and its ancestors (the
+//!   others are zero from `Data::new`); a serial chain, whose ancestors of i
 //!   are 1..i-1 and descendants i+1..n, writes column i as two contiguous loops that vectorise
 //!   ([`chain_entries`]: above the diagonal `S^w_j . F_i`, below it `S^w_i . F_k`), which holds
 //!   the long chains at their speed.
@@ -207,21 +208,49 @@ pub(crate) fn crba_unchecked(model: &Model, data: &mut Data) {
          are set by Data::new and not rewritten by crba, so write into a copy of data.h"
     );
     let (parent, armature) = (&model.parent[..model.nb], &model.armature[..model.nb]);
-    for i in 1..model.nb {
+    // a body whose child is numbered next shares its walk with that child (the child's ancestors
+    // are the body's and the body itself): one walk gives both columns, the mirrored entries of
+    // both land side by side in each ancestor's column
+    let mut i = 1;
+    while i < model.nb {
         let c = i - 1;
-        let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
-        // column c and, before it, the columns of the ancestors, whose row c gets the same
-        // entries
         let (before, rest) = h.split_at_mut(c * n);
-        let col = &mut rest[..n];
-        col[c] = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + armature[i];
-        let mut j = parent[i];
-        while j != 0 {
-            let r = j - 1;
-            let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
-            col[r] = v;
-            before[c + r * n] = v;
-            j = parent[j];
+        let (fa, fb, fc) = (f0[c], f1[c], f2[c]);
+        let d = fma(s0[c], fa, fma(s1[c], fb, s2[c] * fc)) + armature[i];
+        if i + 1 < model.nb && parent[i + 1] == i {
+            let (col, next) = rest[..2 * n].split_at_mut(n);
+            let (ga, gb, gc) = (f0[i], f1[i], f2[i]);
+            col[c] = d;
+            next[i] = fma(s0[i], ga, fma(s1[i], gb, s2[i] * gc)) + armature[i + 1];
+            let e = fma(s0[c], ga, fma(s1[c], gb, s2[c] * gc));
+            next[c] = e;
+            col[i] = e;
+            let mut j = parent[i];
+            while j != 0 {
+                let r = j - 1;
+                let (a, b, z) = (s0[r], s1[r], s2[r]);
+                let v = fma(a, fa, fma(b, fb, z * fc));
+                let w = fma(a, ga, fma(b, gb, z * gc));
+                col[r] = v;
+                next[r] = w;
+                let row = &mut before[c + r * n..][..2];
+                row[0] = v;
+                row[1] = w;
+                j = parent[j];
+            }
+            i += 2;
+        } else {
+            let col = &mut rest[..n];
+            col[c] = d;
+            let mut j = parent[i];
+            while j != 0 {
+                let r = j - 1;
+                let v = fma(s0[r], fa, fma(s1[r], fb, s2[r] * fc));
+                col[r] = v;
+                before[c + r * n] = v;
+                j = parent[j];
+            }
+            i += 1;
         }
     }
 }
