@@ -43,7 +43,8 @@ use planar_multibody::loops::{
     AssemblyOptions, Independent, LoopData, assemble, assemble_velocities, forward_dynamics,
 };
 use planar_multibody::{
-    Data, Error, ExternalForces, Force, LimitEvent, LimitStops, Model, Real, aba, error::Result, rnea,
+    Data, Error, ExternalForces, Force, LimitEvent, LimitStops, Model, Real, aba, aba_with_base_force,
+    error::Result, rnea,
 };
 
 /// Newton settings of the per-step projection (tight: the residual stays at round-off).
@@ -114,6 +115,34 @@ impl Plant {
         match self {
             Plant::Tree { data } => Ok(aba(model, data, q, qd, tau, ExternalForces::None)?.as_slice()),
             Plant::Loops { ld, .. } => Ok(forward_dynamics(model, ld, q, qd, tau, &[])?.as_slice()),
+        }
+    }
+
+    /// [`Plant::accelerations`] with, for a tree, the support reaction at that state (the force
+    /// across the support joint, world axes about the world origin) from the forward dynamics
+    /// itself; `None` for a looped mechanism, whose reaction is [`Plant::reaction`]'s.
+    pub fn accelerations_and_reaction(
+        &mut self,
+        model: &Model,
+        q: &[Real],
+        qd: &[Real],
+        tau: &[Real],
+    ) -> Result<(&[Real], Option<Force>)> {
+        match self {
+            Plant::Tree { data } => {
+                let (qdd, f) = aba_with_base_force(model, data, q, qd, tau, ExternalForces::None)?;
+                Ok((qdd.as_slice(), Some(f)))
+            }
+            Plant::Loops { ld, .. } => Ok((forward_dynamics(model, ld, q, qd, tau, &[])?.as_slice(), None)),
+        }
+    }
+
+    /// A tree's forward-dynamics buffers (their poses are those of the last
+    /// [`Plant::accelerations`]); `None` for a looped mechanism.
+    pub fn tree_data(&self) -> Option<&Data> {
+        match self {
+            Plant::Tree { data } => Some(data),
+            Plant::Loops { .. } => None,
         }
     }
 
@@ -323,6 +352,11 @@ mod tests {
         for k in 0..3 {
             assert!((back[k] - tau[k]).abs() < 1e-10);
         }
+        let (qdd2, f) = plant.accelerations_and_reaction(&model, &q, &qd, &tau).unwrap();
+        assert_eq!(qdd2, &qdd[..]);
+        let r = data.x_world()[1].inv_apply_force(&data.f()[1]);
+        let f = f.unwrap();
+        assert!((f.n - r.n).abs() + (f.fx - r.fx).abs() + (f.fy - r.fy).abs() < 1e-12);
         let (mut q2, mut qd2) = (q.clone(), qd.clone());
         plant.correct(&model, &mut q2, &mut qd2).unwrap();
         assert_eq!((q2, qd2), (q, qd));

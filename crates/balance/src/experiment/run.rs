@@ -105,6 +105,9 @@ pub struct Experiment {
     rk4: Rk4,
     /// The accelerations of the final sample.
     qdd_final: Vec<Real>,
+    /// The support reaction of the last stage that asked for it, when the forward dynamics gave
+    /// it (a tree; taken by the row recorded at that stage).
+    stage_reaction: Option<Force>,
     y_tmp: Vec<Real>,
     qa_tmp: Vec<Real>,
     rng: Option<Rng>,
@@ -314,6 +317,7 @@ impl Experiment {
             reference: Reference::zero(na),
             rk4: Rk4::new(n),
             qdd_final: z(),
+            stage_reaction: None,
             y_tmp: vec![0.0; na],
             qa_tmp: vec![0.0; na],
             rng: spec.noise.map(|s| Rng(s.seed)),
@@ -401,20 +405,31 @@ impl Experiment {
     }
 
     /// The accelerations at a stage into `qdd`, the controller evaluated first if `evaluate`
-    /// (else its torques are held).
+    /// (else its torques are held); with `reaction` the support reaction for the row recorded
+    /// at this stage too.
     fn stage(
         &mut self,
         t: Real,
         q: &[Real],
         qd: &[Real],
         evaluate: bool,
+        reaction: bool,
         qdd: &mut [Real],
     ) -> Result<(), String> {
         if evaluate {
             self.control(t, q, qd)?;
         }
-        let a = self.plant.accelerations(&self.model, q, qd, &self.tau_eff).map_err(|e| e.to_string())?;
-        qdd.copy_from_slice(a);
+        if reaction {
+            let (a, f) = self
+                .plant
+                .accelerations_and_reaction(&self.model, q, qd, &self.tau_eff)
+                .map_err(|e| e.to_string())?;
+            qdd.copy_from_slice(a);
+            self.stage_reaction = f;
+        } else {
+            let a = self.plant.accelerations(&self.model, q, qd, &self.tau_eff).map_err(|e| e.to_string())?;
+            qdd.copy_from_slice(a);
+        }
         Ok(())
     }
 
@@ -426,17 +441,26 @@ impl Experiment {
     }
 
     /// Records the row of the state `(q, qd)` at the start of a step, with its accelerations
-    /// `qdd` (after stage 0), and checks for a fall; `last`: the run's final sample.
+    /// `qdd` (after stage 0, which asked for the reaction), and checks for a fall; `last`: the
+    /// run's final sample.
     fn record(&mut self, t: Real, q: &[Real], qd: &[Real], qdd: &[Real], record: bool, last: bool) {
         let n = self.model.nv();
         // the plant's support reaction: the force across the support joint at the stage-0
-        // accelerations, in world axes (with the closure forces of a looped plant's stage 0)
-        let reaction = self.plant.reaction(&self.model, &mut self.data_rx, q, qd, qdd).unwrap_or(Force::ZERO);
+        // accelerations, in world axes (a tree's from its forward dynamics, whose buffers then
+        // hold the poses at q; a looped plant's by RNEA with the closure forces of its stage 0)
+        let (reaction, poses) = match (self.stage_reaction.take(), self.plant.tree_data()) {
+            (Some(f), Some(data)) => (f, data),
+            _ => {
+                let f =
+                    self.plant.reaction(&self.model, &mut self.data_rx, q, qd, qdd).unwrap_or(Force::ZERO);
+                (f, &self.data_rx)
+            }
+        };
         let (rx, ry) = (reaction.fx, reaction.fy);
         let friction = if ry > 0.0 { rx.abs() / ry } else { Real::INFINITY };
-        // fall detection, on the poses at q of the reaction's RNEA
+        // fall detection, on the poses at q
         if self.fall.is_none()
-            && let Some(kind) = detect(&self.spec.falls, &self.ground, &self.data_rx, ry, friction)
+            && let Some(kind) = detect(&self.spec.falls, &self.ground, poses, ry, friction)
         {
             self.fall = Some(Fall { t, kind, gv_y2: self.controller.plant_gains().gv });
         }
@@ -587,7 +611,7 @@ impl Experiment {
         let (mut q, mut qd) = (std::mem::take(&mut self.q), std::mem::take(&mut self.qd));
         let r = rk4.step(t, h, &mut q, &mut qd, |s, ts, qs, qds, qdd| {
             let evaluate = if s == 0 { eval0 } else { continuous };
-            self.stage(ts, qs, qds, evaluate, qdd)
+            self.stage(ts, qs, qds, evaluate, s == 0, qdd)
                 .map_err(|message| StageFailure { t: Some(ts), message })?;
             if s == 0 {
                 self.record(t, qs, qds, qdd, record_row, false);
@@ -664,7 +688,7 @@ impl Experiment {
                 std::mem::take(&mut self.qd),
                 std::mem::take(&mut self.qdd_final),
             );
-            if self.stage(t, &q, &qd, true, &mut qdd).is_ok() && self.step_index.is_multiple_of(every) {
+            if self.stage(t, &q, &qd, true, true, &mut qdd).is_ok() && self.step_index.is_multiple_of(every) {
                 self.record(t, &q, &qd, &qdd, true, true);
             }
             self.q = q;

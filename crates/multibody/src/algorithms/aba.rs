@@ -21,7 +21,7 @@ use crate::algorithms::short_chain::short_chain_fd;
 use crate::data::Data;
 use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
-use crate::spatial::{ArticulatedInertia, Motion, Real};
+use crate::spatial::{ArticulatedInertia, Force, Motion, Real};
 use nalgebra::DVector;
 
 /// Forward dynamics by ABA; result in `data.qdd`. A short chain of revolute joints on
@@ -51,9 +51,37 @@ pub(crate) fn aba_unchecked(
     f_ext: ExternalForces,
 ) -> Result<()> {
     match short_chain_fd(model, data, q, qd, tau, f_ext) {
-        Some(r) => r,
+        Some(r) => r.map(|_| ()),
         None => aba_passes(model, data, q, qd, tau, f_ext),
     }
+}
+
+/// [`aba`] and the force that the base transmits to body 1 across joint 1, in world coordinates
+/// about the world origin (the support reaction of a robot standing on joint 1; what
+/// [`crate::rnea`] at the resulting accelerations leaves in `data.f()[1]`, in body
+/// coordinates), without a pass of inverse dynamics: `f_1 = I^A_1 a_1 + p^A_1` after the ABA's
+/// passes, the bias forces and the composites' part in the short-chain kernel.
+pub fn aba_with_base_force<'a>(
+    model: &Model,
+    data: &'a mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Result<(&'a DVector<Real>, Force)> {
+    check_inputs(model, q, qd, tau, f_ext)?;
+    let f1 = match short_chain_fd(model, data, q, qd, tau, f_ext) {
+        Some(r) => r?,
+        None => {
+            aba_passes(model, data, q, qd, tau, f_ext)?;
+            if model.nb < 2 {
+                return Ok((&data.qdd, Force::ZERO));
+            }
+            let f_body = data.i_a[1].mul_motion(&data.a[1]) + data.p_a[1];
+            data.x_world[1].inv_apply_force(&f_body)
+        }
+    };
+    Ok((&data.qdd, f1))
 }
 
 /// [`aba`] by its three passes whatever the topology, for a caller that goes on to use the

@@ -12,7 +12,10 @@
 //! 2. outward, the bias: `v_i = v_(i-1) + S^w_i qd_i`, `a_i = a_(i-1) + v_i x S^w_i qd_i` from
 //!    `a_0 = -a_g`, `f_i = I^w_i a_i + v_i x* I^w_i v_i - f^ext_i`;
 //! 3. inward: `C_i = S^w_i . sum_(k >= i) f_k`, then `H qdd = tau - C` by `ltdl`'s fixed-size
-//!    factorisation from the tip (RBDA 6.5; its pivots are the ABA's `D_i`).
+//!    factorisation from the tip (RBDA 6.5; its pivots are the ABA's `D_i`);
+//! 4. the force across joint 1, `f_1 = sum_k f_k + sum_j F_j qdd_j` (every body's
+//!    `I^w_k a_k` split into its bias part and the joint accelerations' part `I^w_k sum_(j <= k)
+//!    S^w_j qdd_j`, summed over k by the composites).
 //!
 //! Every sign is taken out as `H = D H+ D` with `D = diag(sigma)`: the solve runs on `H+` with
 //! `D (tau - C)` and multiplies the result by `D`.
@@ -31,7 +34,7 @@ use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma};
 pub(crate) const SHORT_FD: usize = 8;
 
 /// One [`forward_dynamics`] instance per length (index N - 1).
-type FdFn = fn(&Model, &mut Data, &[Real], &[Real], &[Real], ExternalForces) -> Option<Result<()>>;
+type FdFn = fn(&Model, &mut Data, &[Real], &[Real], &[Real], ExternalForces) -> Option<Result<Force>>;
 const FD: [FdFn; SHORT_FD] = [
     forward_dynamics::<1>,
     forward_dynamics::<2>,
@@ -43,8 +46,9 @@ const FD: [FdFn; SHORT_FD] = [
     forward_dynamics::<8>,
 ];
 
-/// The kernel when the topology and the length of `q` call for it: `None` (nothing written but
-/// the poses' stamp) when it does not apply, so that the ABA's passes take the input.
+/// The kernel when the topology and the length of `q` call for it, with the force across joint 1
+/// (world coordinates, about the world origin): `None` (nothing written but the poses' stamp)
+/// when it does not apply, so that the ABA's passes take the input.
 #[inline]
 pub(crate) fn short_chain_fd(
     model: &Model,
@@ -53,7 +57,7 @@ pub(crate) fn short_chain_fd(
     qd: &[Real],
     tau: &[Real],
     f_ext: ExternalForces,
-) -> Option<Result<()>> {
+) -> Option<Result<Force>> {
     if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext) } else { None }
 }
 
@@ -65,8 +69,9 @@ pub(crate) fn short_chain_applies(model: &Model) -> bool {
 }
 
 /// The steps of the module documentation for a chain of N joints: `data.qdd`, the poses and the
-/// body velocities `data.v` (body coordinates, as the ABA leaves them). `None` when an input
-/// has not N entries or a summed angle is not finite or out of the sine kernel's range.
+/// body velocities `data.v` (body coordinates, as the ABA leaves them); returns the force across
+/// joint 1. `None` when an input has not N entries or a summed angle is not finite or out of the
+/// sine kernel's range.
 #[inline(never)]
 fn forward_dynamics<const N: usize>(
     model: &Model,
@@ -75,7 +80,7 @@ fn forward_dynamics<const N: usize>(
     qd: &[Real],
     tau: &[Real],
     f_ext: ExternalForces,
-) -> Option<Result<()>> {
+) -> Option<Result<Force>> {
     let x_tree: &[Transform; N] = model.x_tree.get(1..)?.first_chunk()?;
     let inertia: &[Inertia; N] = model.inertia.get(1..)?.first_chunk()?;
     let arm: &[Real; N] = model.armature.get(1..)?.first_chunk()?;
@@ -129,10 +134,15 @@ fn forward_dynamics<const N: usize>(
     }
     solve_fixed::<N>(h.as_flattened(), &mut rhs);
     let qdd = &mut data.qdd.as_mut_slice()[..N];
+    // F^w_j qdd_j = F+_j (sigma_j qdd_j), and sigma_j qdd_j is the solve's result
+    let mut f1 = fc;
     for i in 0..N {
         qdd[i] = sign[i] * rhs[i];
+        f1.n = fma(c.f[0][i], rhs[i], f1.n);
+        f1.fx = fma(c.f[1][i], rhs[i], f1.fx);
+        f1.fy = fma(c.f[2][i], rhs[i], f1.fy);
     }
-    Some(Ok(()))
+    Some(Ok(f1))
 }
 
 #[cfg(test)]
@@ -140,7 +150,7 @@ mod tests {
     use super::*;
     use crate::algorithms::aba::aba_articulated;
     use crate::builder::{JointSpec, ModelBuilder};
-    use crate::{aba, models};
+    use crate::{aba, aba_with_base_force, models, rnea};
 
     /// A chain of n revolute joints of mixed senses on unrotated placements, with armature and
     /// unequal links, and a generator of states in [-2, 2].
@@ -210,6 +220,45 @@ mod tests {
                         let dv = (vk.w - vp.w).abs() + (vk.vx - vp.vx).abs() + (vk.vy - vp.vy).abs();
                         assert!(dv < 1e-13, "n = {n}, body {i}: {vk:?} vs {vp:?}");
                     }
+                }
+            }
+        }
+    }
+
+    /// The force across joint 1 that the forward dynamics gives (the kernel's on every length,
+    /// the passes' on a longer chain, a rotated placement and a branched tree) against the RNEA's
+    /// at the resulting accelerations, to 1e-12 of its scale.
+    #[test]
+    fn base_force_matches_the_rnea() {
+        let mut rotated = ModelBuilder::new();
+        rotated
+            .add_body(
+                "a",
+                "world",
+                JointSpec::revolute("j1").at_pose(0.1, 0.0, 0.3),
+                Inertia::new(1.0, [0.1, 0.0], 0.01),
+            )
+            .unwrap();
+        rotated
+            .add_body("b", "a", JointSpec::revolute("j2").at(0.3, 0.0), Inertia::new(0.7, [0.05, 0.02], 0.02))
+            .unwrap();
+        let mut models: Vec<Model> = (1..=SHORT_FD).map(chain).collect();
+        models.extend([chain(SHORT_FD + 2), rotated.build().unwrap(), models::sagittal_biped()]);
+        for m in &models {
+            let n = m.nv();
+            let (mut da, mut dr) = (Data::new(m), Data::new(m));
+            for seed in 0..5 {
+                let (q, qd, tau) = (values(n, seed), values(n, seed + 100), values(n, seed + 200));
+                let fv = values(3 * n, seed + 300);
+                let f: Vec<Force> = fv.chunks(3).map(|c| Force::new(c[0], c[1], c[2])).collect();
+                for f_ext in [ExternalForces::None, ExternalForces::World(&f), ExternalForces::Body(&f)] {
+                    let (qdd, f1) = aba_with_base_force(m, &mut da, &q, &qd, &tau, f_ext).unwrap();
+                    let qdd: Vec<Real> = qdd.iter().copied().collect();
+                    rnea(m, &mut dr, &q, &qd, &qdd, f_ext).unwrap();
+                    let r = dr.x_world[1].inv_apply_force(&dr.f[1]);
+                    let scale = r.n.abs().max(r.fx.abs()).max(r.fy.abs()).max(1.0);
+                    let e = (f1.n - r.n).abs().max((f1.fx - r.fx).abs()).max((f1.fy - r.fy).abs());
+                    assert!(e < 1e-12 * scale, "n = {n}, seed {seed}: {f1:?} vs {r:?}");
                 }
             }
         }
