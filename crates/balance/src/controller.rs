@@ -17,10 +17,12 @@
 //!    -C1 - H13 ydd3]`, whose determinant is D; the right side is one RNEA pass with
 //!    `qdd1 = ydd2 = 0`;
 //! 7. rows 2 and 3 of eq. 42 with eq. 43: `tau_a = G^-T [u2; u3]` are the actuated components of
-//!    the inverse dynamics at the full `qdd = [qdd1, G ydd]` (a second RNEA pass), which also
-//!    gives the ground reaction (the force across joints 0 and 1).
+//!    the inverse dynamics at the full `qdd = [qdd1, G ydd]`, which also gives the ground
+//!    reaction (the force across joints 0 and 1): by linearity, the pass of step 6 plus
+//!    `H e_1 qdd1 + H e_y2 ydd2` (`H e_1` is row 1 by symmetry, `H e_y2` and the forces'
+//!    parts come from the plant's composites).
 //!
-//! Cost: O(n) model work (two RNEA passes, one row extraction) plus O(n_a^2) for G; nothing is
+//! Cost: O(n) model work (one RNEA pass, one row extraction) plus O(n_a^2) for G; nothing is
 //! allocated after construction. The controller keeps no state between calls except the
 //! optional low-pass filter (sampled, see [`LowPass`]), so it can be called at every stage of
 //! an integrator.
@@ -540,8 +542,9 @@ impl Controller {
         self.ws.gains()
     }
 
-    /// The plant model's buffers (after a step: the gains, and the augmented model's inverse
-    /// dynamics in [`Workspace::augmented_data`]).
+    /// The plant model's buffers (after a step: the gains, and in
+    /// [`Workspace::augmented_data`] the augmented model's inverse dynamics at the step's
+    /// accelerations without `qdd1` and `ydd2`).
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }
@@ -681,10 +684,14 @@ impl Controller {
         let qdd1 = (b0 * h12 - h02 * b1) / d;
         let ydd2 = (h01 * b1 - h11 * b0) / d;
         self.ydd3[0] = ydd2;
-        // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43 by inverse dynamics
+        // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43: their inverse dynamics by
+        // linearity from the pass above, which lacks only qdd1 (H's column 1 is its row 1) and
+        // ydd2 (the plant's H e for y2's accelerations alone)
+        for (k, t) in ws.tau_tree.iter_mut().enumerate() {
+            *t = r[k + 2] + ws.rows[(1, k + 2)] * qdd1 + ws.h_y2[k + 2] * ydd2;
+        }
         ws.qdd_aug[1] = qdd1;
         ws.rest_acc_from_y(sys, &self.ydd3);
-        rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
         let out = &mut self.out;
         out.gains = k;
         out.polynomial = self.polynomial;
@@ -696,7 +703,7 @@ impl Controller {
         out.qdd.copy_from_slice(&ws.qdd_aug[1..]);
         out.qdd[0] *= sys.support_sign();
         out.tau[0] = 0.0;
-        let tau_tree = &ws.data.tau().as_slice()[2..];
+        let tau_tree = &ws.tau_tree;
         match (sys.loop_part(), &ws.loops) {
             (Some(lp), Some(lw)) => {
                 // projected onto the independent coordinates: u_z = P^T tau_tree; the actuators
@@ -718,8 +725,9 @@ impl Controller {
             }
         }
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
-        // axes of the world) to the robot
-        let f: Force = ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]);
+        // axes of the world) to the robot, with the parts of qdd1 and ydd2
+        let f: Force =
+            ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]) + ws.f_support * qdd1 + ws.f_y2 * ydd2;
         ground_and_diagnostics(out, &f, support, (low_velocity_gain, low_y1), self.settings.friction, sys);
         Ok(&self.out)
     }

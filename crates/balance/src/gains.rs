@@ -34,7 +34,8 @@ use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::{LoopData, projection};
 use planar_multibody::{
-    Data, Inertia, Poses, Real, body_point_velocity, crba_rows_at_poses, forward_kinematics_vel,
+    Composites, Data, Force, Inertia, Motion, Poses, Real, body_point_velocity, crba_rows_at_poses,
+    forward_kinematics_vel,
 };
 
 /// The natural time constant of toppling, `Tc^2 = I / (m g c_y)` (eq. 16).
@@ -184,7 +185,20 @@ pub struct Workspace {
     /// The controller's augmented accelerations.
     pub(crate) qdd_aug: Vec<Real>,
     /// Rows 0 and 1 of the augmented H.
-    rows: DMatrix<Real>,
+    pub(crate) rows: DMatrix<Real>,
+    /// The augmented accelerations of y2 alone, `e = [0, 0, M e_1]`, seen per body: the sum of
+    /// `S^w_k e_k` over the body's ancestors and itself, and of `F_k e_k` over its strict subtree.
+    acc_y2: Vec<Motion>,
+    f_sub_y2: Vec<Force>,
+    /// `H e` (augmented q index; entries 0 and 1 unused), for the controller's second inverse
+    /// dynamics by linearity.
+    pub(crate) h_y2: Vec<Real>,
+    /// `sum_k F_k e_k` and the support body's `F = I^c S^w` (world): how the force across joint
+    /// 0 changes with y2's and the support's accelerations.
+    pub(crate) f_y2: Force,
+    pub(crate) f_support: Force,
+    /// The controller's torques at the tree joints after the support (augmented index 2..).
+    pub(crate) tau_tree: Vec<Real>,
     /// Time derivatives of the rows 0 and 1 (by augmented q index).
     hdot0: Vec<Real>,
     hdot1: Vec<Real>,
@@ -236,6 +250,12 @@ impl Workspace {
             qd_aug: vec![0.0; n + 1],
             qdd_aug: vec![0.0; n + 1],
             rows: DMatrix::zeros(2, n + 1),
+            acc_y2: vec![Motion::ZERO; nb],
+            f_sub_y2: vec![Force::ZERO; nb],
+            h_y2: vec![0.0; n + 1],
+            f_y2: Force::ZERO,
+            f_support: Force::ZERO,
+            tau_tree: vec![0.0; n.saturating_sub(1)],
             hdot0: vec![0.0; n + 1],
             hdot1: vec![0.0; n + 1],
             dh: vec![[0.0; 2]; nb],
@@ -253,7 +273,8 @@ impl Workspace {
     }
 
     /// The augmented model's buffers (after an evaluation: poses, velocities, composites; after
-    /// a controller step: its inverse dynamics).
+    /// a controller step: its inverse dynamics at the accelerations without `qdd1` and `ydd2`,
+    /// eq. 42's right side).
     pub fn augmented_data(&self) -> &Data {
         &self.data
     }
@@ -317,7 +338,25 @@ pub fn plant_gains<'w>(
     // the poses of forward_kinematics_vel serve the rows and both RNEAs of the controller
     let poses = forward_kinematics_vel(aug, &mut ws.data, &ws.q_aug, &ws.qd_aug)?;
     ws.poses = Some(poses);
-    let Workspace { data, rows, qd_aug, hdot0, hdot1, dh, di, gains: gk, za, uz, loops, .. } = ws;
+    let Workspace {
+        data,
+        rows,
+        qd_aug,
+        hdot0,
+        hdot1,
+        dh,
+        di,
+        gains: gk,
+        za,
+        uz,
+        loops,
+        acc_y2,
+        f_sub_y2,
+        h_y2,
+        f_y2,
+        f_support,
+        ..
+    } = ws;
     let composites = crba_rows_at_poses(aug, data, poses, &[0, 1], rows)?;
     let data = composites.data();
     let rows = &*rows;
@@ -367,6 +406,8 @@ pub fn plant_gains<'w>(
         gk.h03[k - 1] = col(0, k);
         gk.h13[k - 1] = col(1, k);
     }
+    *f_y2 = response_to_y2(aug, &composites, mm, acc_y2, f_sub_y2, h_y2);
+    *f_support = composites.force_world(2);
     match system.loop_part() {
         None => {
             mapping.y_from_qa(&q[1..], &mut gk.y);
@@ -493,6 +534,38 @@ pub fn plant_gains<'w>(
     let d_dot = h12_dot * h01 + gk.h12 * h01_dot - h11_dot * gk.h02 - h11 * h02_dot;
     gk.y1_dot = (h01_dot * d - h01 * d_dot) / (d * d);
     Ok(gk)
+}
+
+/// The response of the augmented model to y2's acceleration alone, `e = [0, 0, M e_1]`, by the
+/// composites (`H_jk = S^w_k . F_j` for k an ancestor of j, `S^w_j . F_k` for k in j's subtree):
+/// `(H e)_j = (sum_(ancestors and j) S^w_k e_k) . F_j + S^w_j . sum_(strict subtree) F_k e_k`
+/// into `h_y2` (index j), and the force across joint 0 it adds, `sum_k F_k e_k`.
+#[inline(never)]
+fn response_to_y2(
+    aug: &planar_multibody::Model,
+    composites: &Composites,
+    mm: &DMatrix<Real>,
+    acc: &mut [Motion],
+    f_sub: &mut [Force],
+    h_y2: &mut [Real],
+) -> Force {
+    let nb = aug.nb();
+    let (parents, armature) = (&aug.parents()[..nb], &aug.armature()[..nb]);
+    let (acc, f_sub, h_y2) = (&mut acc[..nb], &mut f_sub[..nb], &mut h_y2[..nb - 1]);
+    let e_col = &mm.as_slice()[..nb - 3];
+    acc[..3].fill(Motion::ZERO);
+    f_sub.fill(Force::ZERO);
+    for b in 3..nb {
+        acc[b] = acc[parents[b]] + composites.axis_world(b) * e_col[b - 3];
+    }
+    for b in (3..nb).rev() {
+        let e = e_col[b - 3];
+        let fb = composites.force_world(b);
+        let below = f_sub[b];
+        h_y2[b - 1] = acc[b].dot(&fb) + composites.axis_world(b).dot(&below) + armature[b] * e;
+        f_sub[parents[b]] += below + fb * e;
+    }
+    f_sub[2]
 }
 
 /// The loop projection at `(q, qd)`: `P` (G_loop without the support's row and column),
