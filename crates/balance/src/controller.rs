@@ -14,15 +14,16 @@
 //! 5. `ydd3 = ydd3c + kv (yd3c - yd3) + kp (y3c - y3)` with `kv = a + b`, `kp = a b` for the
 //!    poles `-a, -b`;
 //! 6. eq. 42: rows 0 and 1, `[H01 H02; H11 H12] [qdd1; ydd2] = [tau_0 - C0 - H03 ydd3;
-//!    -C1 - H13 ydd3]`, whose determinant is D; the right side is one RNEA pass with
-//!    `qdd1 = ydd2 = 0`;
+//!    -C1 - H13 ydd3]`, whose determinant is D; the right side is the inverse dynamics with
+//!    `qdd1 = ydd2 = 0`, taken from the plant's evaluation (each joint's force is the rate of its
+//!    subtree's momentum plus its weight, from the composites and their rates; no RNEA pass);
 //! 7. rows 2 and 3 of eq. 42 with eq. 43: `tau_a = G^-T [u2; u3]` are the actuated components of
 //!    the inverse dynamics at the full `qdd = [qdd1, G ydd]`, which also gives the ground
-//!    reaction (the force across joints 0 and 1): by linearity, the pass of step 6 plus
+//!    reaction (the force across joints 0 and 1): by linearity, the inverse dynamics of step 6 plus
 //!    `H e_1 qdd1 + H e_y2 ydd2` (`H e_1` is row 1 by symmetry, `H e_y2` and the forces'
 //!    parts come from the plant's composites).
 //!
-//! Cost: O(n) model work (one RNEA pass, one row extraction) plus O(n_a^2) for G; nothing is
+//! Cost: O(n) model work (the plant's evaluation, two O(n) sweeps) plus O(n_a^2) for G; nothing is
 //! allocated after construction. The controller keeps no state between calls except the
 //! optional low-pass filter (sampled, see [`LowPass`]), so it can be called at every stage of
 //! an integrator.
@@ -34,9 +35,7 @@ use crate::lqr::{LqrLaw, LqrWeights};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
-use planar_multibody::{
-    Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea, rnea_at_poses,
-};
+use planar_multibody::{Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
 #[derive(Clone, Debug, PartialEq)]
@@ -665,19 +664,22 @@ impl Controller {
         for (j, r) in reference.y3.iter().enumerate() {
             self.ydd3[j + 1] = r[2] + kv * (r[1] - pg.yd[j + 1]) + kp * (r[0] - pg.y[j + 1]);
         }
-        // 6. eq. 42 rows 0 and 1: RNEA with qdd1 = ydd2 = 0 (both RNEAs at the poses of the
-        // plant's evaluation)
+        // 6. eq. 42 rows 0 and 1: the inverse dynamics with qdd1 = ydd2 = 0, from the plant's
+        // evaluation at this state (its composites and their rates)
         let (h01, h11, h02, h12, d) = (pg.h01, pg.h11, pg.h02, pg.h12, pg.d);
         let support = pg.support;
         let (low_velocity_gain, low_y1) = (pg.low_velocity_gain, pg.low_y1);
-        let aug = sys.augmented_model();
         ws.qdd_aug[0] = 0.0;
         ws.qdd_aug[1] = 0.0;
         ws.rest_acc_from_y(sys, &self.ydd3);
-        let poses = ws
-            .poses
-            .ok_or(planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" })?;
-        let r = rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
+        // the evaluation's token: plant_gains reached the poses of this state
+        if ws.poses.is_none() {
+            return Err(
+                planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" }.into()
+            );
+        }
+        let f_partial = ws.inverse_dynamics(sys);
+        let r = &ws.tau_aug;
         let b0 = tau0 - r[0];
         let b1 = -r[1];
         // [h01 h02; h11 h12] [qdd1; ydd2] = [b0; b1], determinant h01 h12 - h02 h11 = D
@@ -685,7 +687,7 @@ impl Controller {
         let ydd2 = (h01 * b1 - h11 * b0) / d;
         self.ydd3[0] = ydd2;
         // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43: their inverse dynamics by
-        // linearity from the pass above, which lacks only qdd1 (H's column 1 is its row 1) and
+        // linearity from the one above, which lacks only qdd1 (H's column 1 is its row 1) and
         // ydd2 (the plant's H e for y2's accelerations alone)
         for (k, t) in ws.tau_tree.iter_mut().enumerate() {
             *t = r[k + 2] + ws.rows[(1, k + 2)] * qdd1 + ws.h_y2[k + 2] * ydd2;
@@ -726,8 +728,7 @@ impl Controller {
         }
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
         // axes of the world) to the robot, with the parts of qdd1 and ydd2
-        let f: Force =
-            ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]) + ws.f_support * qdd1 + ws.f_y2 * ydd2;
+        let f: Force = f_partial + ws.f_support * qdd1 + ws.f_y2 * ydd2;
         ground_and_diagnostics(out, &f, support, (low_velocity_gain, low_y1), self.settings.friction, sys);
         Ok(&self.out)
     }

@@ -14,7 +14,10 @@
 //!    `Y2 = H11 / (g D)` (eq. 11), `Y3 = E / D` (eq. 39);
 //! 4. `Tc^2 = -H11 / (g H01) = I / (m g c_y)` (eqs. 16, 18), `Gv = -D / (m H11)` (eq. 23) and the
 //!    same for each actuated joint alone;
-//! 5. `dY1/dt` along the motion: with `d/dt (I_k)_world = {0, m_k c_k dot, 2 m_k c_k . c_k dot}`
+//! 5. for the controller's second inverse dynamics by linearity: `H e` for y2's accelerations
+//!    alone, `e = [0, 0, M e_1]`, from the composites (`H_jk = S_k . F_j` for k an ancestor of
+//!    j, `S_j . F_k` for k in j's subtree), and the force across joint 0 it adds;
+//! 6. `dY1/dt` along the motion: with `d/dt (I_k)_world = {0, m_k c_k dot, 2 m_k c_k . c_k dot}`
 //!    summed over subtrees and `s_j dot = v_j x s_j`, `H_ij dot = s_i . (I^c_j dot s_j +
 //!    I^c_j s_j dot)` (`s_0`, `s_1` are fixed), then the quotient rule on `Y1 = H01 / D`.
 //!
@@ -34,7 +37,7 @@ use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::{LoopData, projection};
 use planar_multibody::{
-    Composites, Data, Force, Inertia, Motion, Poses, Real, body_point_velocity, crba_rows_at_poses,
+    Data, Force, Inertia, Motion, Poses, Real, body_point_velocity, crba_rows_at_poses,
     forward_kinematics_vel,
 };
 
@@ -186,6 +189,11 @@ pub struct Workspace {
     pub(crate) qdd_aug: Vec<Real>,
     /// Rows 0 and 1 of the augmented H.
     pub(crate) rows: DMatrix<Real>,
+    /// No rows (0 x (n + 1)): the composites' inward pass alone.
+    no_rows: DMatrix<Real>,
+    /// Per augmented body, whether it is in the subtree of body 1 (the carriage) and of body 2
+    /// (the support): where rows 0 and 1 of H have entries.
+    below: [Vec<bool>; 2],
     /// The augmented accelerations of y2 alone, `e = [0, 0, M e_1]`, seen per body: the sum of
     /// `S^w_k e_k` over the body's ancestors and itself, and of `F_k e_k` over its strict subtree.
     acc_y2: Vec<Motion>,
@@ -199,6 +207,18 @@ pub struct Workspace {
     pub(crate) f_support: Force,
     /// The controller's torques at the tree joints after the support (augmented index 2..).
     pub(crate) tau_tree: Vec<Real>,
+    /// Per augmented body, world coordinates about the origin: the joint axis `S`, `F = I^c S`,
+    /// the velocity `V`, and the rates `S dot = V x S`, `F dot = I^c dot S + I^c S dot`.
+    s_w: Vec<Motion>,
+    f_w: Vec<Force>,
+    vel_w: Vec<Motion>,
+    s_dot_w: Vec<Motion>,
+    f_dot_w: Vec<Force>,
+    /// Scratch of [`Workspace::inverse_dynamics`]: accelerations and subtree sums per body.
+    acc_id: Vec<Motion>,
+    f_id: Vec<Force>,
+    /// The augmented inverse dynamics of [`Workspace::inverse_dynamics`].
+    pub(crate) tau_aug: Vec<Real>,
     /// Time derivatives of the rows 0 and 1 (by augmented q index).
     hdot0: Vec<Real>,
     hdot1: Vec<Real>,
@@ -250,12 +270,28 @@ impl Workspace {
             qd_aug: vec![0.0; n + 1],
             qdd_aug: vec![0.0; n + 1],
             rows: DMatrix::zeros(2, n + 1),
+            no_rows: DMatrix::zeros(0, n + 1),
+            below: [1, 2].map(|root| {
+                let mut inside = vec![false; nb];
+                for b in root..nb {
+                    inside[b] = b == root || inside[aug.parents()[b]];
+                }
+                inside
+            }),
             acc_y2: vec![Motion::ZERO; nb],
             f_sub_y2: vec![Force::ZERO; nb],
             h_y2: vec![0.0; n + 1],
             f_y2: Force::ZERO,
             f_support: Force::ZERO,
             tau_tree: vec![0.0; n.saturating_sub(1)],
+            s_w: vec![Motion::ZERO; nb],
+            f_w: vec![Force::ZERO; nb],
+            vel_w: vec![Motion::ZERO; nb],
+            s_dot_w: vec![Motion::ZERO; nb],
+            f_dot_w: vec![Force::ZERO; nb],
+            acc_id: vec![Motion::ZERO; nb],
+            f_id: vec![Force::ZERO; nb],
+            tau_aug: vec![0.0; n + 1],
             hdot0: vec![0.0; n + 1],
             hdot1: vec![0.0; n + 1],
             dh: vec![[0.0; 2]; nb],
@@ -277,6 +313,46 @@ impl Workspace {
     /// eq. 42's right side).
     pub fn augmented_data(&self) -> &Data {
         &self.data
+    }
+
+    /// The augmented model's inverse dynamics at the state of the last [`plant_gains`] (which
+    /// succeeded) and the accelerations `qdd_aug`, into `tau_aug`; returns the force across
+    /// joint 0 (world axes, about the origin). From that evaluation's composites and their
+    /// rates instead of an RNEA's passes: the force across the joint of body b is the rate of
+    /// change of its subtree's momentum `I^c_b V_b + sum_(strict subtree) F_k qd_k` plus the
+    /// subtree's weight,
+    /// `f_b = I^c_b dot V_b + I^c_b (A_b - a_g) + sum_(strict subtree) (F_k dot qd_k + F_k qdd_k)`
+    /// with `A_b = sum_(b and its ancestors) (S_k qdd_k + S_k dot qd_k)` the rate of `V_b`, and
+    /// `tau_b = S_b . f_b + armature_b qdd_b`.
+    pub(crate) fn inverse_dynamics(&mut self, system: &BalanceSystem) -> Force {
+        let aug = system.augmented_model();
+        let nb = aug.nb();
+        let (parents, armature) = (&aug.parents()[..nb], &aug.armature()[..nb]);
+        let i_c = &self.data.i_c_world()[..nb];
+        let (qd, qdd, tau) = (&self.qd_aug[..nb - 1], &self.qdd_aug[..nb - 1], &mut self.tau_aug[..nb - 1]);
+        let (s_w, f_w, vel_w) = (&self.s_w[..nb], &self.f_w[..nb], &self.vel_w[..nb]);
+        let (s_dot_w, f_dot_w) = (&self.s_dot_w[..nb], &self.f_dot_w[..nb]);
+        let (dh, di) = (&self.dh[..nb], &self.di[..nb]);
+        let (acc, f_sub) = (&mut self.acc_id[..nb], &mut self.f_id[..nb]);
+        let g = aug.gravity();
+        acc[0] = Motion::new(0.0, -g[0], -g[1]);
+        f_sub[0] = Force::ZERO;
+        for b in 1..nb {
+            acc[b] = acc[parents[b]] + s_w[b] * qdd[b - 1] + s_dot_w[b] * qd[b - 1];
+            f_sub[b] = Force::ZERO;
+        }
+        let mut f1 = Force::ZERO;
+        for b in (1..nb).rev() {
+            let below = f_sub[b];
+            let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
+            let f = ic_dot.mul_motion(&vel_w[b]) + i_c[b].mul_motion(&acc[b]) + below;
+            tau[b - 1] = s_w[b].dot(&f) + armature[b] * qdd[b - 1];
+            f_sub[parents[b]] += below + f_dot_w[b] * qd[b - 1] + f_w[b] * qdd[b - 1];
+            if b == 1 {
+                f1 = f;
+            }
+        }
+        f1
     }
 
     /// `qdd_aug[2..] = M ydd + g_loop[1..]`: the accelerations of the non-support joints from
@@ -355,10 +431,38 @@ pub fn plant_gains<'w>(
         h_y2,
         f_y2,
         f_support,
+        no_rows,
+        below,
+        s_w,
+        f_w,
+        vel_w,
+        s_dot_w,
+        f_dot_w,
         ..
     } = ws;
-    let composites = crba_rows_at_poses(aug, data, poses, &[0, 1], rows)?;
+    // rows 0 and 1 from the composites of the inward pass (H_bc = S_b . F_c for c in the
+    // subtree of b, plus the armature on the diagonal; H_10 = S_1 . F_2): two dot products per
+    // entry instead of the general row extraction's ancestor walks and subtree flags
+    let composites = crba_rows_at_poses(aug, data, poses, &[], no_rows)?;
     let data = composites.data();
+    {
+        let (s_carriage, s_support) = (composites.axis_world(1), composites.axis_world(2));
+        let armature = aug.armature();
+        let nb = aug.nb();
+        // column-major: the column of body c holds H_0(c-1) and H_1(c-1)
+        let columns = rows.as_mut_slice().chunks_exact_mut(2);
+        let inside = below[0][1..nb].iter().zip(&below[1][1..nb]);
+        for (c, (col, (&in_0, &in_1))) in columns.zip(inside).enumerate() {
+            let f = composites.force_world(c + 1);
+            s_w[c + 1] = composites.axis_world(c + 1);
+            f_w[c + 1] = f;
+            col[0] = if in_0 { s_carriage.dot(&f) } else { 0.0 };
+            col[1] = if in_1 { s_support.dot(&f) } else { 0.0 };
+        }
+        rows[(0, 0)] += armature[1];
+        rows[(1, 1)] += armature[2];
+        rows[(1, 0)] = rows[(0, 1)];
+    }
     let rows = &*rows;
     let loops = loops.as_deref();
     let g = system.gravity();
@@ -406,8 +510,8 @@ pub fn plant_gains<'w>(
         gk.h03[k - 1] = col(0, k);
         gk.h13[k - 1] = col(1, k);
     }
-    *f_y2 = response_to_y2(aug, &composites, mm, acc_y2, f_sub_y2, h_y2);
-    *f_support = composites.force_world(2);
+    *f_y2 = response_to_y2(aug, s_w, f_w, mm, acc_y2, f_sub_y2, h_y2);
+    *f_support = f_w[2];
     match system.loop_part() {
         None => {
             mapping.y_from_qa(&q[1..], &mut gk.y);
@@ -477,7 +581,7 @@ pub fn plant_gains<'w>(
     }
     gk.y3_y3dot = s;
 
-    // 5. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
+    // 6. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
     let nb = aug.nb();
     for k in 1..nb {
         let inertia = &aug.inertias()[k];
@@ -499,15 +603,18 @@ pub fn plant_gains<'w>(
         dh[p][1] += dhk[1];
         di[p] += dik;
     }
-    let s0 = composites.axis_world(1);
-    let s1 = composites.axis_world(2);
-    for b in 2..nb {
-        let s = composites.axis_world(b);
+    let s0 = s_w[1];
+    let s1 = s_w[2];
+    for b in 1..nb {
+        let s = s_w[b];
         let v_w = data.x_world()[b].inv_apply_motion(&data.v()[b]);
         let s_dot = v_w.cross_motion(&s);
         let ic_w = composites.composite_world(b);
         let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
         let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
+        vel_w[b] = v_w;
+        s_dot_w[b] = s_dot;
+        f_dot_w[b] = f_dot;
         hdot0[b - 1] = s0.dot(&f_dot);
         hdot1[b - 1] = s1.dot(&f_dot);
     }
@@ -543,7 +650,8 @@ pub fn plant_gains<'w>(
 #[inline(never)]
 fn response_to_y2(
     aug: &planar_multibody::Model,
-    composites: &Composites,
+    s_w: &[Motion],
+    f_w: &[Force],
     mm: &DMatrix<Real>,
     acc: &mut [Motion],
     f_sub: &mut [Force],
@@ -554,15 +662,16 @@ fn response_to_y2(
     let (acc, f_sub, h_y2) = (&mut acc[..nb], &mut f_sub[..nb], &mut h_y2[..nb - 1]);
     let e_col = &mm.as_slice()[..nb - 3];
     acc[..3].fill(Motion::ZERO);
-    f_sub.fill(Force::ZERO);
+    f_sub[..3].fill(Force::ZERO);
     for b in 3..nb {
-        acc[b] = acc[parents[b]] + composites.axis_world(b) * e_col[b - 3];
+        acc[b] = acc[parents[b]] + s_w[b] * e_col[b - 3];
+        f_sub[b] = Force::ZERO;
     }
     for b in (3..nb).rev() {
         let e = e_col[b - 3];
-        let fb = composites.force_world(b);
+        let (sb, fb) = (s_w[b], f_w[b]);
         let below = f_sub[b];
-        h_y2[b - 1] = acc[b].dot(&fb) + composites.axis_world(b).dot(&below) + armature[b] * e;
+        h_y2[b - 1] = acc[b].dot(&fb) + sb.dot(&below) + armature[b] * e;
         f_sub[parents[b]] += below + fb * e;
     }
     f_sub[2]
@@ -623,4 +732,99 @@ fn project_loops(system: &BalanceSystem, lw: &mut LoopWork, q: &[Real], qd: &[Re
     lw.g_loop.copy_from_slice(gv.as_slice());
     lw.m_mat.gemm(1.0, &lw.p_mat, gm, 0.0);
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mapping::Mapping;
+    use planar_multibody::{ExternalForces, JointSpec, ModelBuilder, models, rnea_at_poses};
+
+    /// A tree on a revolute support: a chain of two with a prismatic branch on the first link.
+    fn tree() -> planar_multibody::Model {
+        let mut b = ModelBuilder::new();
+        let i = |m: Real| Inertia::new(m, [0.03, 0.2], 0.01);
+        b.add_body("b1", "world", JointSpec::revolute("s"), i(1.2)).unwrap();
+        b.add_body("b2", "b1", JointSpec::revolute("j2").at_pose(0.02, 0.3, 0.1), i(0.8)).unwrap();
+        b.add_body("b3", "b1", JointSpec::prismatic("j3", [0.3, 1.0]).at(-0.05, 0.2), i(0.5)).unwrap();
+        b.add_body("b4", "b2", JointSpec::revolute_cw("j4").at(0.0, 0.25), i(0.4)).unwrap();
+        b.build().unwrap()
+    }
+
+    /// The inverse dynamics from the plant's composites and rates, and the response to y2,
+    /// against the RNEA at the evaluation's poses (the triple pendulum and a tree, several states
+    /// and accelerations, identity and other G): to 1e-12 of the torques' scale.
+    #[test]
+    fn inverse_dynamics_matches_the_rnea() {
+        for model in [models::triple_pendulum(), tree()] {
+            let n = model.nv();
+            let support = model.joint_names_in_order()[0].clone();
+            for (k, g) in
+                [
+                    DMatrix::identity(n - 1, n - 1),
+                    DMatrix::from_fn(n - 1, n - 1, |i, j| {
+                        if i == j { 1.0 } else { 0.3 - 0.2 * (i + 2 * j) as Real }
+                    }),
+                ]
+                .into_iter()
+                .enumerate()
+            {
+                let system = BalanceSystem::new(&model, &support, Mapping::new(g.clone()).unwrap()).unwrap();
+                let mut ws = Workspace::new(&system);
+                for s in 0..4 {
+                    let x = |j: usize, a: Real| a * ((1 + j + 3 * s + k) as Real * 0.7).sin();
+                    let q: Vec<Real> = (0..n).map(|j| x(j, 0.4)).collect();
+                    let qd: Vec<Real> = (0..n).map(|j| x(j + 5, 1.5)).collect();
+                    plant_gains(&system, &mut ws, &q, &qd).unwrap();
+                    for j in 0..=n {
+                        ws.qdd_aug[j] = if j == 0 { 0.0 } else { x(j + 11, 3.0) };
+                    }
+                    let f1 = ws.inverse_dynamics(&system);
+                    let (poses, aug) = (ws.poses.unwrap(), system.augmented_model());
+                    let r = rnea_at_poses(
+                        aug,
+                        &mut ws.data,
+                        poses,
+                        &ws.qd_aug,
+                        &ws.qdd_aug,
+                        ExternalForces::None,
+                    )
+                    .unwrap()
+                    .clone();
+                    let scale = 1.0 + r.amax();
+                    for j in 0..=n {
+                        assert!(
+                            (r[j] - ws.tau_aug[j]).abs() < 1e-12 * scale,
+                            "tau[{j}] {} vs {}",
+                            r[j],
+                            ws.tau_aug[j]
+                        );
+                    }
+                    let f = ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]);
+                    let e = (f.n - f1.n).abs().max((f.fx - f1.fx).abs()).max((f.fy - f1.fy).abs());
+                    assert!(e < 1e-12 * scale, "{f:?} vs {f1:?}");
+                    // H e for y2's accelerations alone: the RNEA's difference with and without them
+                    let h_y2: Vec<Real> = ws.h_y2.clone();
+                    let base = r.clone();
+                    for i in 0..n - 1 {
+                        ws.qdd_aug[i + 2] += g[(i, 0)];
+                    }
+                    let r2 = rnea_at_poses(
+                        aug,
+                        &mut ws.data,
+                        poses,
+                        &ws.qd_aug,
+                        &ws.qdd_aug,
+                        ExternalForces::None,
+                    )
+                    .unwrap()
+                    .clone();
+                    for j in 2..=n {
+                        let want = r2[j] - base[j];
+                        assert!((want - h_y2[j]).abs() < 1e-12 * scale, "H e [{j}] {want} vs {}", h_y2[j]);
+                    }
+                }
+            }
+        }
+    }
 }

@@ -4,7 +4,8 @@
 //! at every recorded sample.
 //!
 //! **Tree** (RBDA table 7.1 and 5.1): `qdd = ABA(q, qd, tau)`; the support reaction is the
-//! force across the support joint, one RNEA pass at those accelerations.
+//! force across the support joint, one RNEA pass at those accelerations, or the forward
+//! dynamics' own ([`Plant::accelerations_and_reaction`], `planar_multibody::aba_with_base_force`).
 //!
 //! **Loops** (RBDA chapter 8): the spanning tree with the loop-closure forces,
 //!

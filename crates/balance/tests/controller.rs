@@ -64,6 +64,47 @@ fn com_acceleration(model: &Model, data: &mut Data, q: &[Real], qd: &[Real], qdd
     [f[0] / m, f[1] / m]
 }
 
+/// The controller's torques and ground reaction, which it takes by linearity from one inverse
+/// dynamics pass, against the RNEA of the user's model at its accelerations: the passive
+/// support's torque is zero and the rest agree to 1e-12 of their scale (random trees with
+/// prismatic joints, random G, identity G).
+#[test]
+fn torques_and_ground_reaction_match_the_rnea() {
+    let mut rng = Rng(4242);
+    for case in 0..30 {
+        let n = 2 + rng.below(6);
+        let model = random_robot(&mut rng, n, case % 2 == 0);
+        let g = if case % 3 == 0 { DMatrix::identity(n - 1, n - 1) } else { random_g(&mut rng, n - 1) };
+        let sys = BalanceSystem::new(&model, "s", Mapping::new(g).unwrap()).unwrap();
+        let mut ctrl = Controller::new(sys, Settings::default()).unwrap();
+        let (q, qd) = random_state(&mut rng, n);
+        let mut r = Reference::zero(n - 1);
+        r.y2 = [rng.uniform(-0.5, 0.5), rng.uniform(-1.0, 1.0), rng.uniform(-2.0, 2.0), 0.0];
+        for y in r.y3.iter_mut() {
+            *y = [rng.uniform(-0.5, 0.5), rng.uniform(-1.0, 1.0), rng.uniform(-2.0, 2.0)];
+        }
+        let out = ctrl.step(0.0, &q, &qd, &r).unwrap().clone();
+        let mut data = Data::new(&model);
+        let tau = planar_multibody::rnea(&model, &mut data, &q, &qd, &out.qdd, ExternalForces::None)
+            .unwrap()
+            .clone();
+        let scale = 1.0 + tau.amax();
+        assert!(tau[0].abs() < 1e-12 * scale, "case {case}: support torque {}", tau[0]);
+        for i in 1..n {
+            assert!(
+                (tau[i] - out.tau[i]).abs() < 1e-12 * scale,
+                "case {case}, tau[{i}] {} vs {}",
+                tau[i],
+                out.tau[i]
+            );
+        }
+        let f = data.x_world()[1].inv_apply_force(&data.f()[1]);
+        let fs = 1.0 + f.fx.abs().max(f.fy.abs());
+        assert!((f.fx - out.ground.fx).abs() < 1e-12 * fs, "case {case}: fx {} vs {}", f.fx, out.ground.fx);
+        assert!((f.fy - out.ground.fy).abs() < 1e-12 * fs, "case {case}: fy {} vs {}", f.fy, out.ground.fy);
+    }
+}
+
 /// The controller's torques applied to the plant's forward dynamics (ABA) reproduce the commanded
 /// accelerations, L triple-dot and y3 ddot.
 #[test]

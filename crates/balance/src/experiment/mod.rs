@@ -21,8 +21,9 @@
 //!    row;
 //! 4. [`falls`]: the fall criteria and their check at every recorded row.
 //!
-//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them, 4 ABA passes
-//! (O(n)) and one RNEA (O(n)), twice with the comparison. After [`Experiment::new`] nothing is
+//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them and 4 ABA passes
+//! (O(n); a tree's first one gives the support reaction; a looped plant's reaction is one RNEA),
+//! twice with the comparison. After [`Experiment::new`] nothing is
 //! allocated per step.
 
 pub mod falls;

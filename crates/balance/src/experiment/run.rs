@@ -11,8 +11,9 @@
 //!    `qdd = ABA(q, qd, tau)` (loops: [`Plant::accelerations`]);
 //! 4. at the step's first stage record the trace row: commands, `y = G^-1 q_a`, joint angles,
 //!    Tc, Y1, the velocity gains, the torques applied, and the plant's true support reaction
-//!    (the force across the support joint, one RNEA pass at the stage-0 accelerations), and
-//!    check it for a fall ([`crate::experiment::falls`]);
+//!    (the force across the support joint at the stage-0 accelerations: a tree's from that
+//!    stage's forward dynamics, [`Plant::accelerations_and_reaction`]; a looped plant's by one
+//!    RNEA pass), and check it for a fall ([`crate::experiment::falls`]);
 //! 5. after the step a looped plant's state is projected back onto the constraints
 //!    ([`Plant::correct`]), and the joints' limits act as stops ([`Plant::stop_at_limits`]: the
 //!    inelastic stops and speed caps of the multibody simulators; a contact's start is
@@ -24,8 +25,9 @@
 //! ([`TraceStore`]), and [`Experiment::last_row`] hands out each row as it is recorded (the CLI
 //! streams them to disk).
 //!
-//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them, 4 ABA passes
-//! (O(n)) and one RNEA (O(n)), twice with the comparison. After [`Experiment::new`] nothing is
+//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them and 4 ABA passes
+//! (O(n); a tree's first one gives the support reaction; a looped plant's reaction is one RNEA),
+//! twice with the comparison. After [`Experiment::new`] nothing is
 //! allocated per step: the stored trace columns are reserved up front (for the whole run with
 //! [`TraceStore::Full`], for the bound with [`TraceStore::Decimated`]) and the reference buffers
 //! are reused (a G switch and the first occurrence of a warning are the only exceptions, both rare
