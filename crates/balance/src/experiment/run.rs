@@ -104,7 +104,8 @@ pub struct Experiment {
     /// Effort limit per actuated joint.
     limits: Vec<Real>,
     reference: Reference,
-    rk4: Rk4,
+    /// The integrator's buffers, boxed so that a step lends them out by moving a pointer.
+    rk4: Option<Box<Rk4>>,
     /// The accelerations of the final sample.
     qdd_final: Vec<Real>,
     /// The support reaction of the last stage that asked for it, when the forward dynamics gave
@@ -317,7 +318,7 @@ impl Experiment {
             tau_eff: z(),
             limits,
             reference: Reference::zero(na),
-            rk4: Rk4::new(n),
+            rk4: Some(Box::new(Rk4::new(n))),
             qdd_final: z(),
             stage_reaction: None,
             y_tmp: vec![0.0; na],
@@ -609,7 +610,9 @@ impl Experiment {
         let continuous = self.hold_every == 0;
         let eval0 = continuous || self.step_index.is_multiple_of(self.hold_every);
         let record_row = self.step_index.is_multiple_of(self.spec.record_every.max(1));
-        let mut rk4 = std::mem::take(&mut self.rk4);
+        let Some(mut rk4) = self.rk4.take() else {
+            unreachable!("the integrator is lent out only within a step")
+        };
         let (mut q, mut qd) = (std::mem::take(&mut self.q), std::mem::take(&mut self.qd));
         let r = rk4.step(t, h, &mut q, &mut qd, |s, ts, qs, qds, qdd| {
             let evaluate = if s == 0 { eval0 } else { continuous };
@@ -620,7 +623,7 @@ impl Experiment {
             }
             Ok::<(), StageFailure>(())
         });
-        self.rk4 = rk4;
+        self.rk4 = Some(rk4);
         self.q = q;
         self.qd = qd;
         if let Err(f) = r {
