@@ -541,9 +541,8 @@ impl Controller {
         self.ws.gains()
     }
 
-    /// The plant model's buffers (after a step: the gains, and in
-    /// [`Workspace::augmented_data`] the augmented model's inverse dynamics at the step's
-    /// accelerations without `qdd1` and `ydd2`).
+    /// The plant model's buffers (after a step: the gains, and the poses, velocities and
+    /// composites of the augmented model in [`Workspace::augmented_data`]).
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }

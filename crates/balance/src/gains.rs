@@ -16,7 +16,8 @@
 //!    same for each actuated joint alone;
 //! 5. for the controller's second inverse dynamics by linearity: `H e` for y2's accelerations
 //!    alone, `e = [0, 0, M e_1]`, from the composites (`H_jk = S_k . F_j` for k an ancestor of
-//!    j, `S_j . F_k` for k in j's subtree), and the force across joint 0 it adds;
+//!    j, `S_j . F_k` for k in j's subtree), and the force across joint 0 it adds (its first
+//!    inverse dynamics comes from the composites and the rates of step 6, kept per body);
 //! 6. `dY1/dt` along the motion: with `d/dt (I_k)_world = {0, m_k c_k dot, 2 m_k c_k . c_k dot}`
 //!    summed over subtrees and `s_j dot = v_j x s_j`, `H_ij dot = s_i . (I^c_j dot s_j +
 //!    I^c_j s_j dot)` (`s_0`, `s_1` are fixed), then the quotient rule on `Y1 = H01 / D`.
@@ -308,9 +309,8 @@ impl Workspace {
         &self.gains
     }
 
-    /// The augmented model's buffers (after an evaluation: poses, velocities, composites; after
-    /// a controller step: its inverse dynamics at the accelerations without `qdd1` and `ydd2`,
-    /// eq. 42's right side).
+    /// The augmented model's buffers after an evaluation: poses, velocities, composites (the
+    /// controller's inverse dynamics come from these and write nothing here).
     pub fn augmented_data(&self) -> &Data {
         &self.data
     }
@@ -411,7 +411,8 @@ pub fn plant_gains<'w>(
     ws.q_aug[1] *= sign;
     ws.qd_aug[1] *= sign;
     let aug = system.augmented_model();
-    // the poses of forward_kinematics_vel serve the rows and both RNEAs of the controller
+    // the poses and velocities of forward_kinematics_vel serve the composites, the rates of
+    // step 6 and through them the controller's inverse dynamics
     let poses = forward_kinematics_vel(aug, &mut ws.data, &ws.q_aug, &ws.qd_aug)?;
     ws.poses = Some(poses);
     let Workspace {
