@@ -35,6 +35,7 @@ use crate::lqr::{LqrLaw, LqrWeights};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
+use planar_multibody::check::vector as check_vec;
 use planar_multibody::{Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
@@ -688,11 +689,16 @@ impl Controller {
         // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43: their inverse dynamics by
         // linearity from the one above, which lacks only qdd1 (H's column 1 is its row 1) and
         // ydd2 (the plant's H e for y2's accelerations alone)
+        ws.qdd_aug[1] = qdd1;
+        ws.rest_acc_from_y(sys, &self.ydd3);
+        // the full accelerations (which carry any non-finite part of the first ones) are checked
+        // as an inverse dynamics checks its input: a state beyond double precision is reported
+        // here instead of as non-finite torques
+        check_vec("qdd", &ws.qdd_aug, ws.qdd_aug.len())?;
+        let r = &ws.tau_aug;
         for (k, t) in ws.tau_tree.iter_mut().enumerate() {
             *t = r[k + 2] + ws.rows[(1, k + 2)] * qdd1 + ws.h_y2[k + 2] * ydd2;
         }
-        ws.qdd_aug[1] = qdd1;
-        ws.rest_acc_from_y(sys, &self.ydd3);
         let out = &mut self.out;
         out.gains = k;
         out.polynomial = self.polynomial;
