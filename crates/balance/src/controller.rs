@@ -14,13 +14,16 @@
 //! 5. `ydd3 = ydd3c + kv (yd3c - yd3) + kp (y3c - y3)` with `kv = a + b`, `kp = a b` for the
 //!    poles `-a, -b`;
 //! 6. eq. 42: rows 0 and 1, `[H01 H02; H11 H12] [qdd1; ydd2] = [tau_0 - C0 - H03 ydd3;
-//!    -C1 - H13 ydd3]`, whose determinant is D; the right side is one RNEA pass with
-//!    `qdd1 = ydd2 = 0`;
+//!    -C1 - H13 ydd3]`, whose determinant is D; the right side is the inverse dynamics with
+//!    `qdd1 = ydd2 = 0`, taken from the plant's evaluation (each joint's force is the rate of its
+//!    subtree's momentum plus its weight, from the composites and their rates; no RNEA pass);
 //! 7. rows 2 and 3 of eq. 42 with eq. 43: `tau_a = G^-T [u2; u3]` are the actuated components of
-//!    the inverse dynamics at the full `qdd = [qdd1, G ydd]` (a second RNEA pass), which also
-//!    gives the ground reaction (the force across joints 0 and 1).
+//!    the inverse dynamics at the full `qdd = [qdd1, G ydd]`, which also gives the ground
+//!    reaction (the force across joints 0 and 1): by linearity, the inverse dynamics of step 6 plus
+//!    `H e_1 qdd1 + H e_y2 ydd2` (`H e_1` is row 1 by symmetry, `H e_y2` and the forces'
+//!    parts come from the plant's composites).
 //!
-//! Cost: O(n) model work (two RNEA passes, one row extraction) plus O(n_a^2) for G; nothing is
+//! Cost: O(n) model work (the plant's evaluation, two O(n) sweeps) plus O(n_a^2) for G; nothing is
 //! allocated after construction. The controller keeps no state between calls except the
 //! optional low-pass filter (sampled, see [`LowPass`]), so it can be called at every stage of
 //! an integrator.
@@ -32,9 +35,8 @@ use crate::lqr::{LqrLaw, LqrWeights};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
-use planar_multibody::{
-    Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea, rnea_at_poses,
-};
+use planar_multibody::check::vector as check_vec;
+use planar_multibody::{Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
 #[derive(Clone, Debug, PartialEq)]
@@ -540,8 +542,8 @@ impl Controller {
         self.ws.gains()
     }
 
-    /// The plant model's buffers (after a step: the gains, and the augmented model's inverse
-    /// dynamics in [`Workspace::augmented_data`]).
+    /// The plant model's buffers (after a step: the gains, and the poses, velocities and
+    /// composites of the augmented model in [`Workspace::augmented_data`]).
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }
@@ -662,29 +664,41 @@ impl Controller {
         for (j, r) in reference.y3.iter().enumerate() {
             self.ydd3[j + 1] = r[2] + kv * (r[1] - pg.yd[j + 1]) + kp * (r[0] - pg.y[j + 1]);
         }
-        // 6. eq. 42 rows 0 and 1: RNEA with qdd1 = ydd2 = 0 (both RNEAs at the poses of the
-        // plant's evaluation)
+        // 6. eq. 42 rows 0 and 1: the inverse dynamics with qdd1 = ydd2 = 0, from the plant's
+        // evaluation at this state (its composites and their rates)
         let (h01, h11, h02, h12, d) = (pg.h01, pg.h11, pg.h02, pg.h12, pg.d);
         let support = pg.support;
         let (low_velocity_gain, low_y1) = (pg.low_velocity_gain, pg.low_y1);
-        let aug = sys.augmented_model();
         ws.qdd_aug[0] = 0.0;
         ws.qdd_aug[1] = 0.0;
         ws.rest_acc_from_y(sys, &self.ydd3);
-        let poses = ws
-            .poses
-            .ok_or(planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" })?;
-        let r = rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
+        // the evaluation's token: plant_gains reached the poses of this state
+        if ws.poses.is_none() {
+            return Err(
+                planar_multibody::Error::StalePoses { what: "the controller's inverse dynamics" }.into()
+            );
+        }
+        let f_partial = ws.inverse_dynamics(sys);
+        let r = &ws.tau_aug;
         let b0 = tau0 - r[0];
         let b1 = -r[1];
         // [h01 h02; h11 h12] [qdd1; ydd2] = [b0; b1], determinant h01 h12 - h02 h11 = D
         let qdd1 = (b0 * h12 - h02 * b1) / d;
         let ydd2 = (h01 * b1 - h11 * b0) / d;
         self.ydd3[0] = ydd2;
-        // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43 by inverse dynamics
+        // 7. the full accelerations and eqs. 42 (rows 2, 3) and 43: their inverse dynamics by
+        // linearity from the one above, which lacks only qdd1 (H's column 1 is its row 1) and
+        // ydd2 (the plant's H e for y2's accelerations alone)
         ws.qdd_aug[1] = qdd1;
         ws.rest_acc_from_y(sys, &self.ydd3);
-        rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)?;
+        // the full accelerations (which carry any non-finite part of the first ones) are checked
+        // as an inverse dynamics checks its input: a state beyond double precision is reported
+        // here instead of as non-finite torques
+        check_vec("qdd", &ws.qdd_aug, ws.qdd_aug.len())?;
+        let r = &ws.tau_aug;
+        for (k, t) in ws.tau_tree.iter_mut().enumerate() {
+            *t = r[k + 2] + ws.rows[(1, k + 2)] * qdd1 + ws.h_y2[k + 2] * ydd2;
+        }
         let out = &mut self.out;
         out.gains = k;
         out.polynomial = self.polynomial;
@@ -696,7 +710,7 @@ impl Controller {
         out.qdd.copy_from_slice(&ws.qdd_aug[1..]);
         out.qdd[0] *= sys.support_sign();
         out.tau[0] = 0.0;
-        let tau_tree = &ws.data.tau().as_slice()[2..];
+        let tau_tree = &ws.tau_tree;
         match (sys.loop_part(), &ws.loops) {
             (Some(lp), Some(lw)) => {
                 // projected onto the independent coordinates: u_z = P^T tau_tree; the actuators
@@ -718,8 +732,8 @@ impl Controller {
             }
         }
         // ground reaction: the force across joint 0, from the carriage (at the world origin,
-        // axes of the world) to the robot
-        let f: Force = ws.data.x_world()[1].inv_apply_force(&ws.data.f()[1]);
+        // axes of the world) to the robot, with the parts of qdd1 and ydd2
+        let f: Force = f_partial + ws.f_support * qdd1 + ws.f_y2 * ydd2;
         ground_and_diagnostics(out, &f, support, (low_velocity_gain, low_y1), self.settings.friction, sys);
         Ok(&self.out)
     }

@@ -11,8 +11,9 @@
 //!    `qdd = ABA(q, qd, tau)` (loops: [`Plant::accelerations`]);
 //! 4. at the step's first stage record the trace row: commands, `y = G^-1 q_a`, joint angles,
 //!    Tc, Y1, the velocity gains, the torques applied, and the plant's true support reaction
-//!    (the force across the support joint, one RNEA pass at the stage-0 accelerations), and
-//!    check it for a fall ([`crate::experiment::falls`]);
+//!    (the force across the support joint at the stage-0 accelerations: a tree's from that
+//!    stage's forward dynamics, [`Plant::accelerations_and_reaction`]; a looped plant's by one
+//!    RNEA pass), and check it for a fall ([`crate::experiment::falls`]);
 //! 5. after the step a looped plant's state is projected back onto the constraints
 //!    ([`Plant::correct`]), and the joints' limits act as stops ([`Plant::stop_at_limits`]: the
 //!    inelastic stops and speed caps of the multibody simulators; a contact's start is
@@ -24,8 +25,9 @@
 //! ([`TraceStore`]), and [`Experiment::last_row`] hands out each row as it is recorded (the CLI
 //! streams them to disk).
 //!
-//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them, 4 ABA passes
-//! (O(n)) and one RNEA (O(n)), twice with the comparison. After [`Experiment::new`] nothing is
+//! Cost per step: 4 controller calls (continuous; O(n) each) or `h * rate` of them and 4 ABA passes
+//! (O(n); a tree's first one gives the support reaction; a looped plant's reaction is one RNEA),
+//! twice with the comparison. After [`Experiment::new`] nothing is
 //! allocated per step: the stored trace columns are reserved up front (for the whole run with
 //! [`TraceStore::Full`], for the bound with [`TraceStore::Decimated`]) and the reference buffers
 //! are reused (a G switch and the first occurrence of a warning are the only exceptions, both rare
@@ -102,9 +104,13 @@ pub struct Experiment {
     /// Effort limit per actuated joint.
     limits: Vec<Real>,
     reference: Reference,
-    rk4: Rk4,
+    /// The integrator's buffers, boxed so that a step lends them out by moving a pointer.
+    rk4: Option<Box<Rk4>>,
     /// The accelerations of the final sample.
     qdd_final: Vec<Real>,
+    /// The support reaction of the last stage that asked for it, when the forward dynamics gave
+    /// it (a tree; taken by the row recorded at that stage).
+    stage_reaction: Option<Force>,
     y_tmp: Vec<Real>,
     qa_tmp: Vec<Real>,
     rng: Option<Rng>,
@@ -312,8 +318,9 @@ impl Experiment {
             tau_eff: z(),
             limits,
             reference: Reference::zero(na),
-            rk4: Rk4::new(n),
+            rk4: Some(Box::new(Rk4::new(n))),
             qdd_final: z(),
+            stage_reaction: None,
             y_tmp: vec![0.0; na],
             qa_tmp: vec![0.0; na],
             rng: spec.noise.map(|s| Rng(s.seed)),
@@ -401,20 +408,31 @@ impl Experiment {
     }
 
     /// The accelerations at a stage into `qdd`, the controller evaluated first if `evaluate`
-    /// (else its torques are held).
+    /// (else its torques are held); with `reaction` the support reaction for the row recorded
+    /// at this stage too.
     fn stage(
         &mut self,
         t: Real,
         q: &[Real],
         qd: &[Real],
         evaluate: bool,
+        reaction: bool,
         qdd: &mut [Real],
     ) -> Result<(), String> {
         if evaluate {
             self.control(t, q, qd)?;
         }
-        let a = self.plant.accelerations(&self.model, q, qd, &self.tau_eff).map_err(|e| e.to_string())?;
-        qdd.copy_from_slice(a);
+        if reaction {
+            let (a, f) = self
+                .plant
+                .accelerations_and_reaction(&self.model, q, qd, &self.tau_eff)
+                .map_err(|e| e.to_string())?;
+            qdd.copy_from_slice(a);
+            self.stage_reaction = f;
+        } else {
+            let a = self.plant.accelerations(&self.model, q, qd, &self.tau_eff).map_err(|e| e.to_string())?;
+            qdd.copy_from_slice(a);
+        }
         Ok(())
     }
 
@@ -426,17 +444,26 @@ impl Experiment {
     }
 
     /// Records the row of the state `(q, qd)` at the start of a step, with its accelerations
-    /// `qdd` (after stage 0), and checks for a fall; `last`: the run's final sample.
+    /// `qdd` (after stage 0, which asked for the reaction), and checks for a fall; `last`: the
+    /// run's final sample.
     fn record(&mut self, t: Real, q: &[Real], qd: &[Real], qdd: &[Real], record: bool, last: bool) {
         let n = self.model.nv();
         // the plant's support reaction: the force across the support joint at the stage-0
-        // accelerations, in world axes (with the closure forces of a looped plant's stage 0)
-        let reaction = self.plant.reaction(&self.model, &mut self.data_rx, q, qd, qdd).unwrap_or(Force::ZERO);
+        // accelerations, in world axes (a tree's from its forward dynamics, whose buffers then
+        // hold the poses at q; a looped plant's by RNEA with the closure forces of its stage 0)
+        let (reaction, poses) = match (self.stage_reaction.take(), self.plant.tree_data()) {
+            (Some(f), Some(data)) => (f, data),
+            _ => {
+                let f =
+                    self.plant.reaction(&self.model, &mut self.data_rx, q, qd, qdd).unwrap_or(Force::ZERO);
+                (f, &self.data_rx)
+            }
+        };
         let (rx, ry) = (reaction.fx, reaction.fy);
         let friction = if ry > 0.0 { rx.abs() / ry } else { Real::INFINITY };
-        // fall detection, on the poses at q of the reaction's RNEA
+        // fall detection, on the poses at q
         if self.fall.is_none()
-            && let Some(kind) = detect(&self.spec.falls, &self.ground, &self.data_rx, ry, friction)
+            && let Some(kind) = detect(&self.spec.falls, &self.ground, poses, ry, friction)
         {
             self.fall = Some(Fall { t, kind, gv_y2: self.controller.plant_gains().gv });
         }
@@ -583,18 +610,20 @@ impl Experiment {
         let continuous = self.hold_every == 0;
         let eval0 = continuous || self.step_index.is_multiple_of(self.hold_every);
         let record_row = self.step_index.is_multiple_of(self.spec.record_every.max(1));
-        let mut rk4 = std::mem::take(&mut self.rk4);
+        let Some(mut rk4) = self.rk4.take() else {
+            unreachable!("the integrator is lent out only within a step")
+        };
         let (mut q, mut qd) = (std::mem::take(&mut self.q), std::mem::take(&mut self.qd));
         let r = rk4.step(t, h, &mut q, &mut qd, |s, ts, qs, qds, qdd| {
             let evaluate = if s == 0 { eval0 } else { continuous };
-            self.stage(ts, qs, qds, evaluate, qdd)
+            self.stage(ts, qs, qds, evaluate, s == 0, qdd)
                 .map_err(|message| StageFailure { t: Some(ts), message })?;
             if s == 0 {
                 self.record(t, qs, qds, qdd, record_row, false);
             }
             Ok::<(), StageFailure>(())
         });
-        self.rk4 = rk4;
+        self.rk4 = Some(rk4);
         self.q = q;
         self.qd = qd;
         if let Err(f) = r {
@@ -664,7 +693,7 @@ impl Experiment {
                 std::mem::take(&mut self.qd),
                 std::mem::take(&mut self.qdd_final),
             );
-            if self.stage(t, &q, &qd, true, &mut qdd).is_ok() && self.step_index.is_multiple_of(every) {
+            if self.stage(t, &q, &qd, true, true, &mut qdd).is_ok() && self.step_index.is_multiple_of(every) {
                 self.record(t, &q, &qd, &qdd, true, true);
             }
             self.q = q;
