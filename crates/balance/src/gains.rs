@@ -782,16 +782,12 @@ mod tests {
                     }
                     let f1 = ws.inverse_dynamics(&system);
                     let (poses, aug) = (ws.poses.unwrap(), system.augmented_model());
-                    let r = rnea_at_poses(
-                        aug,
-                        &mut ws.data,
-                        poses,
-                        &ws.qd_aug,
-                        &ws.qdd_aug,
-                        ExternalForces::None,
-                    )
-                    .unwrap()
-                    .clone();
+                    let rnea = |ws: &mut Workspace| {
+                        rnea_at_poses(aug, &mut ws.data, poses, &ws.qd_aug, &ws.qdd_aug, ExternalForces::None)
+                            .unwrap()
+                            .clone()
+                    };
+                    let r = rnea(&mut ws);
                     let scale = 1.0 + r.amax();
                     for j in 0..=n {
                         assert!(
@@ -810,16 +806,7 @@ mod tests {
                     for i in 0..n - 1 {
                         ws.qdd_aug[i + 2] += g[(i, 0)];
                     }
-                    let r2 = rnea_at_poses(
-                        aug,
-                        &mut ws.data,
-                        poses,
-                        &ws.qd_aug,
-                        &ws.qdd_aug,
-                        ExternalForces::None,
-                    )
-                    .unwrap()
-                    .clone();
+                    let r2 = rnea(&mut ws);
                     for j in 2..=n {
                         let want = r2[j] - base[j];
                         assert!((want - h_y2[j]).abs() < 1e-12 * scale, "H e [{j}] {want} vs {}", h_y2[j]);
