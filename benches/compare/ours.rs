@@ -351,6 +351,7 @@ fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
     let d = &mut data;
     let none = ExternalForces::None;
     let (mut sb, mut cb) = (vec![0.0; model.nv()], vec![0.0; model.nv()]);
+    let (mut rd, mut ad) = (RneaDerivatives::new(model), AbaDerivatives::new(model));
     for i in 0..calls {
         let k = i & (K - 1);
         match algo {
@@ -371,6 +372,14 @@ fn count(mechs: &[(String, Model)], algo: &str, mech: &str, calls: usize) {
             }
             "com" => {
                 black_box(center_of_mass(model, d, &st.q[k]).unwrap());
+            }
+            "rnea_deriv" => {
+                rnea_derivatives(model, d, &mut rd, &st.q[k], &st.qd[k], &st.qdd[k], none).unwrap();
+                black_box(rd.dtau_dq()[(0, 0)]);
+            }
+            "aba_deriv" => {
+                aba_derivatives(model, d, &mut ad, &st.q[k], &st.qd[k], &st.tau[k], none).unwrap();
+                black_box(ad.dqdd_dq()[(0, 0)]);
             }
             "sincos" => {
                 trig::sin_cos_slice(black_box(&st.q[k]), &mut sb, &mut cb);

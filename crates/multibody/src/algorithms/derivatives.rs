@@ -71,7 +71,13 @@ pub struct RneaDerivatives {
     omega: Vec<Force>,
     psi: Vec<Motion>,
     gamma: Vec<Motion>,
+    /// `e`, `F^s`, `b`, `Phi` and `Omega` again, by component (`ROWS` rows of `nb`, in that
+    /// order), for the entries' vector loops over a subtree's bodies.
+    rows: Vec<Real>,
 }
+
+/// The components of [`RneaDerivatives::rows`]: `e` (3), `F^s` (3), `b`, `Phi` (3), `Omega` (3).
+const ROWS: usize = 13;
 
 impl RneaDerivatives {
     /// The buffers for `model` (all that [`rnea_derivatives`] writes).
@@ -93,6 +99,7 @@ impl RneaDerivatives {
             omega: vec![Force::ZERO; nb],
             psi: vec![Motion::ZERO; nb],
             gamma: vec![Motion::ZERO; nb],
+            rows: vec![0.0; ROWS * nb],
         }
     }
 
@@ -194,6 +201,14 @@ fn world_passes(model: &Model, data: &Data, out: &mut RneaDerivatives, f_ext: Ex
         out.omega[i] = bc * s.w - ic.mul_motion(&psi) * 2.0;
         out.psi[i] = psi;
         out.gamma[i] = gamma;
+        let (e, f_s, phi, omega) = (out.e[i], out.f_s[i], out.phi[i], out.omega[i]);
+        let comps = [
+            e.n, e.fx, e.fy, f_s.n, f_s.fx, f_s.fy, out.b[i], phi.n, phi.fx, phi.fy, omega.n, omega.fx,
+            omega.fy,
+        ];
+        for (k, v) in comps.into_iter().enumerate() {
+            out.rows[k * model.nb + i] = v;
+        }
         if p != 0 {
             out.i_c[p] += ic;
             out.beta_c[p] += bc;
@@ -203,12 +218,20 @@ fn world_passes(model: &Model, data: &Data, out: &mut RneaDerivatives, f_ext: Ex
 }
 
 /// Step 3 of the module documentation: each body i with itself and its ancestors j (local
-/// slices: the stores into the matrices cannot alias the per-body vectors they read).
+/// slices: the stores into the matrices cannot alias the per-body vectors they read); by
+/// subtrees when every subtree is numbered consecutively.
 fn entries(model: &Model, out: &mut RneaDerivatives) {
     let (n, nb) = (model.nv(), model.nb);
     let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
-    dq.fill(0.0);
-    dqd.fill(0.0);
+    // a chain writes every entry; a tree leaves zeros where neither body is above the other
+    if !model.is_chain() {
+        dq.fill(0.0);
+        dqd.fill(0.0);
+    }
+    if (1..nb).all(|j| model.topology.subtree_contiguous[j]) {
+        entries_by_subtree(model, out);
+        return;
+    }
     let (s, psi, gamma, parent) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb], &model.parent[..nb]);
     let (f_s, b, e, phi, omega) =
         (&out.f_s[..nb], &out.b[..nb], &out.e[..nb], &out.phi[..nb], &out.omega[..nb]);
@@ -233,6 +256,64 @@ fn entries(model: &Model, out: &mut RneaDerivatives) {
     }
 }
 
+/// [`entries`] for a tree whose every subtree `j..end` is numbered consecutively: per body j,
+/// column j's entries of its subtree's rows (`i >= j`) and row j's entries of its proper
+/// descendants' columns, four bodies at a time in vector lanes.
+fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
+    let (n, nb) = (model.nv(), model.nb);
+    let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
+    let (s, psi, gamma) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb]);
+    let row = |k: usize| &out.rows[k * nb..(k + 1) * nb];
+    let (e, f_s, b, phi, omega) = (
+        [row(0), row(1), row(2)],
+        [row(3), row(4), row(5)],
+        row(6),
+        [row(7), row(8), row(9)],
+        [row(10), row(11), row(12)],
+    );
+    // bodies k..k+4 of a component, and a body's 3-vector
+    let load = |a: &[Real], k: usize| a[k..].first_chunk::<4>().map_or(f64x4::ZERO, |&v| f64x4::from(v));
+    let dot4 = |[w, x, y]: [f64x4; 3], a: &[&[Real]; 3], k: usize| {
+        y.mul_add(load(a[2], k), x.mul_add(load(a[1], k), w * load(a[0], k)))
+    };
+    let dot1 =
+        |m: Motion, a: &[&[Real]; 3], k: usize| m.vy.mul_add(a[2][k], m.vx.mul_add(a[1][k], m.w * a[0][k]));
+    let splat3 = |m: Motion| [f64x4::splat(m.w), f64x4::splat(m.vx), f64x4::splat(m.vy)];
+    for j in 1..nb {
+        let (c, end) = (j - 1, model.topology.subtree_end[j]);
+        let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
+        let (s4, p4, g4) = (splat3(sj), splat3(pj), splat3(gj));
+        let (col_q, col_qd) = (&mut dq[c * n..(c + 1) * n], &mut dqd[c * n..(c + 1) * n]);
+        // i in the subtree of j: row i, column j
+        let mut i = j;
+        while i + 4 <= end {
+            let q = -(dot4(s4, &e, i) + dot4(g4, &f_s, i));
+            let qd = s4[0].mul_add(load(b, i), f64x4::splat(-2.0) * dot4(p4, &f_s, i));
+            col_q[i - 1..i + 3].copy_from_slice(q.as_array());
+            col_qd[i - 1..i + 3].copy_from_slice(qd.as_array());
+            i += 4;
+        }
+        for i in i..end {
+            col_q[i - 1] = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
+            col_qd[i - 1] = sj.w.mul_add(b[i], -2.0 * dot1(pj, &f_s, i));
+        }
+        // j a proper ancestor of i: row j, column i
+        let mut i = j + 1;
+        while i + 4 <= end {
+            let (q, qd) = (dot4(s4, &phi, i).to_array(), dot4(s4, &omega, i).to_array());
+            let at = (i - 1) * n + c;
+            let (dq, dqd) = (&mut dq[at..at + 3 * n + 1], &mut dqd[at..at + 3 * n + 1]);
+            (dq[0], dq[n], dq[2 * n], dq[3 * n]) = (q[0], q[1], q[2], q[3]);
+            (dqd[0], dqd[n], dqd[2 * n], dqd[3 * n]) = (qd[0], qd[1], qd[2], qd[3]);
+            i += 4;
+        }
+        for i in i..end {
+            dq[(i - 1) * n + c] = dot1(sj, &phi, i);
+            dqd[(i - 1) * n + c] = dot1(sj, &omega, i);
+        }
+    }
+}
+
 /// The workspace and results of [`aba_derivatives`]: `d qdd / d q`, `d qdd / d qd` and
 /// `d qdd / d tau = H^-1`, each `nv x nv`, with the inverse dynamics' derivatives they come from.
 #[derive(Clone, Debug)]
@@ -242,35 +323,34 @@ pub struct AbaDerivatives {
     dqdd_dqd: DMatrix<Real>,
     dqdd_dtau: DMatrix<Real>,
     qdd: Vec<Real>,
-    /// The solves' right-hand sides (per joint variable), articulated forces, joint forces and
-    /// accelerations (per body), [`LANES`] solves at a time.
-    rhs: Vec<[Real; LANES]>,
-    p: Vec<Lanes3>,
-    u: Vec<f64x4>,
-    acc: Vec<Lanes3>,
+    /// The 3n solves' right-hand sides and results, in `width` groups of four columns of
+    /// `[-d tau / d q, -d tau / d qd, I]`: group v holds, per joint variable k, the vector of
+    /// the entries k of columns 4v..4v+4 (in lanes).
+    rows: Vec<f64x4>,
+    /// A column of zeros (the source of the identity's and the padding's lanes).
+    zeros: Vec<Real>,
+    /// Per body, three rows of `width` vectors: the articulated forces of the inward pass, then
+    /// the accelerations of the outward pass, component by component.
+    work: Vec<f64x4>,
+    /// Vectors per row: the 3n columns in lanes of 4, rounded up.
+    width: usize,
 }
-
-/// A 3-vector (motion or force) for each of [`LANES`] solves, component by component.
-type Lanes3 = [f64x4; 3];
-
-/// How many solves [`articulated_solve`] runs side by side: independent chains of dependent
-/// operations that the processor overlaps, where one solve waits on each body's parent.
-const LANES: usize = 4;
 
 impl AbaDerivatives {
     /// The buffers for `model`.
     pub fn new(model: &Model) -> Self {
         let n = model.nv();
+        let width = (3 * n).div_ceil(4);
         AbaDerivatives {
             rnea: RneaDerivatives::new(model),
             dqdd_dq: DMatrix::zeros(n, n),
             dqdd_dqd: DMatrix::zeros(n, n),
             dqdd_dtau: DMatrix::zeros(n, n),
             qdd: vec![0.0; n],
-            rhs: vec![[0.0; LANES]; n],
-            p: vec![[f64x4::ZERO; 3]; model.nb],
-            u: vec![f64x4::ZERO; model.nb],
-            acc: vec![[f64x4::ZERO; 3]; model.nb],
+            rows: vec![f64x4::ZERO; n * width],
+            zeros: vec![0.0; n],
+            work: vec![f64x4::ZERO; 3 * model.nb * width],
+            width,
         }
     }
 
@@ -366,89 +446,158 @@ pub fn aba_derivatives(
         }
         return Ok(());
     }
-    // the 3n solves, LANES at a time: column c of [-d tau / d q, -d tau / d qd, I]
-    for first in (0..3 * n).step_by(LANES) {
-        for lane in 0..LANES {
-            let c = first + lane;
-            let src = match c / n {
-                0 => out.rnea.dtau_dq.column(c % n),
-                1 => out.rnea.dtau_dqd.column(c % n),
-                _ => {
-                    for (k, rhs) in out.rhs.iter_mut().enumerate() {
-                        rhs[lane] = Real::from(u8::from(c == 2 * n + k));
-                    }
-                    continue;
-                }
-            };
-            for (rhs, s) in out.rhs.iter_mut().zip(src.as_slice()) {
-                rhs[lane] = -s;
+    // the 3n solves side by side: the columns of [-d tau / d q, -d tau / d qd, I] transposed
+    // into rows, solved, and transposed back, four columns and four rows at a time
+    let w = out.width;
+    let (dq, dqd) = (out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice());
+    let zeros = &out.zeros[..n];
+    let column = |c: usize| match c / n {
+        0 => &dq[c * n..(c + 1) * n],
+        1 => &dqd[(c - n) * n..(c - n + 1) * n],
+        _ => zeros,
+    };
+    let rows = &mut out.rows[..n * w];
+    let tail = n - n % 4;
+    for v in 0..w {
+        let c = 4 * v;
+        let src = [column(c), column(c + 1), column(c + 2), column(c + 3)];
+        let sign = f64x4::from([0, 1, 2, 3].map(|l| if c + l < 2 * n { -1.0 } else { 1.0 }));
+        for k0 in (0..tail).step_by(4) {
+            let t = f64x4::transpose(src.map(|s| f64x4::new([s[k0], s[k0 + 1], s[k0 + 2], s[k0 + 3]])));
+            for (j, t) in t.into_iter().enumerate() {
+                rows[(k0 + j) * w + v] = t * sign;
             }
         }
-        articulated_solve(model, data, &mut out.p, &mut out.u, &mut out.acc, &mut out.rhs);
-        for lane in 0..LANES {
-            let c = first + lane;
-            let dst = match c / n {
-                0 => &mut out.dqdd_dq,
-                1 => &mut out.dqdd_dqd,
-                2 => &mut out.dqdd_dtau,
-                _ => continue,
-            };
-            for (d, rhs) in dst.column_mut(c % n).as_mut_slice().iter_mut().zip(&out.rhs) {
-                *d = rhs[lane];
+        for k in tail..n {
+            rows[k * w + v] = f64x4::new(src.map(|s| s[k])) * sign;
+        }
+    }
+    let flat: &mut [Real] = bytemuck::cast_slice_mut(rows);
+    for k in 0..n {
+        // lane c % 4 of group c / 4 in row k, for the identity's column c
+        let c = 2 * n + k;
+        flat[4 * (k * w + c / 4) + c % 4] = 1.0;
+    }
+    articulated_solve(model, data, w, &mut out.rows, &mut out.work);
+    let rows = &out.rows[..n * w];
+    let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice(), out.dqdd_dtau.as_mut_slice()];
+    for v in 0..w {
+        // per lane that holds a column (the last group's others are padding): its matrix and
+        // the column's offset, divided out once per group
+        let count = (3 * n - 4 * v).min(4);
+        let lanes = [0, 1, 2, 3].map(|l| ((4 * v + l) / n, ((4 * v + l) % n) * n));
+        let lanes = &lanes[..count];
+        for k0 in (0..tail).step_by(4) {
+            let t = f64x4::transpose([0, 1, 2, 3].map(|j| rows[(k0 + j) * w + v]));
+            for (&(m, col), t) in lanes.iter().zip(t) {
+                dst[m][col + k0..][..4].copy_from_slice(t.as_array());
+            }
+        }
+        for k in tail..n {
+            for (&(m, col), x) in lanes.iter().zip(rows[k * w + v].as_array()) {
+                dst[m][col + k] = *x;
             }
         }
     }
     Ok(())
 }
 
-/// `b <- H^-1 b` for [`LANES`] right-hand sides (`b[k]`: joint variable k's entries) by the
-/// ABA's inward and outward passes with no velocity, gravity or external force, on the
-/// articulated inertias (`U_i`, `1 / D_i`) and poses that the last ABA left in `data`:
-/// `u_i = b_i - S_i^T p_i`, `p_p += x_up[i]^T (p_i + U_i u_i / D_i)`; then `a' = x_up[i] a_p`,
-/// `x_i = (u_i - U_i^T a') / D_i`, `a_i = a' + S_i x_i`. O(n). The vectors are stored by
-/// component, each a row of the lanes, so that every step is one vector operation over them.
-fn articulated_solve(
-    model: &Model,
-    data: &Data,
-    p: &mut [Lanes3],
-    u: &mut [f64x4],
-    acc: &mut [Lanes3],
-    b: &mut [[Real; LANES]],
-) {
-    let nb = model.nb;
-    let (parent, joint) = (&model.parent[..nb], &model.joint_type[..nb]);
+/// `B <- H^-1 B` for the rows `b` (row k: joint variable k's entries of every right-hand side,
+/// `width` vectors of four lanes) by the ABA's inward and outward passes with no velocity,
+/// gravity or external force, on the articulated inertias (`U_i`, `1 / D_i`) and poses that the
+/// last ABA left in `data`: `u_i = b_i - S_i^T p_i`, `p_p += x_up[i]^T (p_i + U_i u_i / D_i)`;
+/// then `a' = x_up[i] a_p`, `x_i = (u_i - U_i^T a') / D_i`, `a_i = a' + S_i x_i`. O(n) per
+/// right-hand side. Each body's step runs over every right-hand side at once, so that its
+/// joint's data is loaded once and the lanes' operations are independent of each other.
+///
+/// The right-hand sides are those of [`aba_derivatives`]: the last n columns, the identity's,
+/// have a zero `p_i` and `u_i` at every body numbered above the column's own (a parent's number
+/// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
+/// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
+/// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero).
+fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], work: &mut [f64x4]) {
+    let (nb, w) = (model.nb, width);
+    let n = nb - 1;
+    let (parent, joint, children) = (&model.parent[..nb], &model.joint_type[..nb], &model.children[..nb]);
     let (x_up, u_vec, d_inv) = (&data.x_up[..nb], &data.u_vec[..nb], &data.d_inv[..nb]);
-    let (p, u, acc, b) = (&mut p[..nb], &mut u[..nb], &mut acc[..nb], &mut b[..nb - 1]);
+    let (b, work) = (&mut b[..n * w], &mut work[..3 * nb * w]);
     let splat = f64x4::splat;
+    // the groups holding a column of the first 2n
+    let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
         let (s, x, uv, up) = (joint[i].s(), x_up[i], u_vec[i], parent[i]);
-        // taken, so that every p is zero again for the next solve (as `new` made them)
-        let [pn, px, py] = std::mem::replace(&mut p[i], [f64x4::ZERO; 3]);
-        let ui = f64x4::from(b[i - 1]) - (splat(s.w) * pn + splat(s.vx) * px + splat(s.vy) * py);
-        u[i] = ui;
-        if up != 0 {
-            let k = ui * splat(d_inv[i]);
-            let (f_n, fx, fy) = (pn + splat(uv.n) * k, px + splat(uv.fx) * k, py + splat(uv.fy) * k);
-            // x_up^T f: rotated back, then the moment of the shifted force
-            let (c, sn) = (splat(x.c), splat(x.s));
-            let (gx, gy) = (c * fx - sn * fy, sn * fx + c * fy);
-            let q = &mut p[up];
-            q[0] += f_n + splat(x.r[0]) * gy - splat(x.r[1]) * gx;
-            q[1] += gx;
-            q[2] += gy;
+        // groups dense..skip hold only identity columns of joints numbered below i - 1
+        let skip = ((2 * n + i - 1) / 4).max(dense);
+        let (head, tail) = work.split_at_mut(3 * w * i);
+        if children[i].is_empty() {
+            tail[..3 * w].fill(f64x4::ZERO);
         }
+        let (pn, rest) = tail[..3 * w].split_at(w);
+        let (px, py) = rest.split_at(w);
+        let bi = &mut b[(i - 1) * w..i * w];
+        let (sw, sx, sy) = (splat(s.w), splat(s.vx), splat(s.vy));
+        // u = b - S^T p
+        let u = |b: f64x4, pn: f64x4, px: f64x4, py: f64x4| b - sy.mul_add(py, sx.mul_add(px, sw * pn));
+        if up == 0 {
+            for (((b, &pn), &px), &py) in bi.iter_mut().zip(pn).zip(px).zip(py) {
+                *b = u(*b, pn, px, py);
+            }
+            continue;
+        }
+        let first = children[up].iter().max() == Some(&i);
+        let (un, ux, uy, di) = (splat(uv.n), splat(uv.fx), splat(uv.fy), splat(d_inv[i]));
+        let (c, sn, rx, ry) = (splat(x.c), splat(x.s), splat(x.r[0]), splat(x.r[1]));
+        let (qn, rest) = head[3 * w * up..3 * w * (up + 1)].split_at_mut(w);
+        let (qx, qy) = rest.split_at_mut(w);
+        if first {
+            for q in [&mut *qn, &mut *qx, &mut *qy] {
+                q[dense..skip].fill(f64x4::ZERO);
+            }
+        }
+        let (qn, qx, qy, bi) = (&mut qn[..w], &mut qx[..w], &mut qy[..w], &mut bi[..w]);
+        let (pn, px, py) = (&pn[..w], &px[..w], &py[..w]);
+        let mut step = |v: usize| {
+            let (pn, px, py) = (pn[v], px[v], py[v]);
+            let ui = u(bi[v], pn, px, py);
+            bi[v] = ui;
+            let k = ui * di;
+            let (f_n, fx, fy) = (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py));
+            // x_up^T f: rotated back, then the moment of the shifted force
+            let (gx, gy) = (sn.mul_neg_add(fy, c * fx), sn.mul_add(fx, c * fy));
+            let gn = rx.mul_add(gy, ry.mul_neg_add(gx, f_n));
+            if first {
+                (qn[v], qx[v], qy[v]) = (gn, gx, gy);
+            } else {
+                (qn[v], qx[v], qy[v]) = (qn[v] + gn, qx[v] + gx, qy[v] + gy);
+            }
+        };
+        (0..dense).for_each(&mut step);
+        (skip..w).for_each(step);
     }
-    acc[0] = [f64x4::ZERO; 3];
     for i in 1..nb {
-        let (s, x, uv) = (joint[i].s(), x_up[i], u_vec[i]);
-        let [an, ax, ay] = acc[parent[i]];
-        // x_up a_p: the velocity of the point at the body's origin, then rotated
-        let (vx, vy) = (ax - an * splat(x.r[1]), ay + an * splat(x.r[0]));
-        let (c, sn) = (splat(x.c), splat(x.s));
-        let (wx, wy) = (c * vx + sn * vy, c * vy - sn * vx);
-        let xi = (u[i] - (splat(uv.n) * an + splat(uv.fx) * wx + splat(uv.fy) * wy)) * splat(d_inv[i]);
-        b[i - 1] = xi.to_array();
-        acc[i] = [an + splat(s.w) * xi, wx + splat(s.vx) * xi, wy + splat(s.vy) * xi];
+        let (s, x, uv, up) = (joint[i].s(), x_up[i], u_vec[i], parent[i]);
+        let (head, tail) = work.split_at_mut(3 * w * i);
+        let (an, rest) = head[3 * w * up..3 * w * (up + 1)].split_at(w);
+        let (ax, ay) = rest.split_at(w);
+        let (on, rest) = tail[..3 * w].split_at_mut(w);
+        let (ox, oy) = rest.split_at_mut(w);
+        let bi = &mut b[(i - 1) * w..i * w];
+        let (sw, sx, sy) = (splat(s.w), splat(s.vx), splat(s.vy));
+        let (un, ux, uy, di) = (splat(uv.n), splat(uv.fx), splat(uv.fy), splat(d_inv[i]));
+        let (c, sn, rx, ry) = (splat(x.c), splat(x.s), splat(x.r[0]), splat(x.r[1]));
+        let (an, ax, ay, on, ox, oy) =
+            (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
+        for v in 0..w {
+            let (an, ax, ay) = (an[v], ax[v], ay[v]);
+            // x_up a_p: the velocity of the point at the body's origin, then rotated
+            let (vx, vy) = (ry.mul_neg_add(an, ax), rx.mul_add(an, ay));
+            let (wx, wy) = (c.mul_add(vx, sn * vy), sn.mul_neg_add(vx, c * vy));
+            let xi = (bi[v] - uy.mul_add(wy, ux.mul_add(wx, un * an))) * di;
+            bi[v] = xi;
+            on[v] = sw.mul_add(xi, an);
+            ox[v] = sx.mul_add(xi, wx);
+            oy[v] = sy.mul_add(xi, wy);
+        }
     }
 }
 
@@ -563,7 +712,8 @@ mod tests {
     /// each matrix's largest entry: two solves deep) and `d qdd / d tau H = I` to 1e-12.
     #[test]
     fn aba_derivatives_match_central_differences() {
-        let models = [models::revolute_chain(5), models::sagittal_biped(), mixed_tree()];
+        let models =
+            [models::revolute_chain(5), models::revolute_chain(12), models::sagittal_biped(), mixed_tree()];
         for model in &models {
             let n = model.nv();
             let (mut data, mut fd) = (Data::new(model), Data::new(model));
@@ -600,6 +750,30 @@ mod tests {
                     assert!(err <= 1e-6 * scale, "n {n}, variable {which}: {err:.2e} of {scale:.2e}");
                 }
             }
+        }
+    }
+
+    /// The solves clear nothing between calls (a body's first child overwrites its articulated
+    /// forces): a workspace used at another state first gives exactly what a fresh one gives.
+    #[test]
+    fn aba_derivatives_do_not_depend_on_the_previous_call() {
+        for model in [models::revolute_chain(9), models::sagittal_biped(), mixed_tree()] {
+            let n = model.nv();
+            let state = |s: Real| -> Vec<Real> { (0..n).map(|k| (s * (k as Real + 1.0)).sin()).collect() };
+            let (q, qd, tau) = (state(0.8), state(1.3), state(2.1));
+            let (mut data, mut used) = (Data::new(&model), AbaDerivatives::new(&model));
+            let (q0, qd0, tau0) = (state(3.7), state(-2.9), state(5.3));
+            aba_derivatives(&model, &mut data, &mut used, &q0, &qd0, &tau0, ExternalForces::None)
+                .expect("first");
+            aba_derivatives(&model, &mut data, &mut used, &q, &qd, &tau, ExternalForces::None)
+                .expect("second");
+            let (mut fresh_data, mut fresh) = (Data::new(&model), AbaDerivatives::new(&model));
+            aba_derivatives(&model, &mut fresh_data, &mut fresh, &q, &qd, &tau, ExternalForces::None)
+                .expect("fresh");
+            assert_eq!(used.dqdd_dq(), fresh.dqdd_dq(), "n {n}");
+            assert_eq!(used.dqdd_dqd(), fresh.dqdd_dqd(), "n {n}");
+            assert_eq!(used.dqdd_dtau(), fresh.dqdd_dtau(), "n {n}");
+            assert!(fresh.dqdd_dq().amax() > 0.0 && fresh.dqdd_dtau().amax() > 0.0);
         }
     }
 }
