@@ -156,8 +156,14 @@ fn derivatives_unchecked(
     let mut tau = std::mem::take(&mut data.tau);
     rnea_passes(model, data, q, Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
     data.tau = tau;
-    world_passes(model, data, out, f_ext);
-    entries(model, out);
+    // the entries by subtrees where they are long enough for the vector loops to pay (more than
+    // five bodies in a body's chain of ancestors on average; docs/benchmarks.md, "Measured
+    // choices") and numbered consecutively
+    let (n, nb) = (model.nv(), model.nb);
+    let depth: usize = model.topology.depth[1..nb].iter().sum();
+    let by_subtree = depth > 5 * n && (1..nb).all(|j| model.topology.subtree_contiguous[j]);
+    world_passes(model, data, out, f_ext, by_subtree);
+    entries(model, out, by_subtree);
 }
 
 /// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
@@ -170,57 +176,71 @@ fn beta(inertia: &Inertia, v: &Motion) -> Force {
 }
 
 /// Steps 1 and 2 of the module documentation, after the RNEA's passes (body coordinates).
-fn world_passes(model: &Model, data: &Data, out: &mut RneaDerivatives, f_ext: ExternalForces) {
+fn world_passes(
+    model: &Model,
+    data: &Data,
+    out: &mut RneaDerivatives,
+    f_ext: ExternalForces,
+    by_subtree: bool,
+) {
+    let nb = model.nb;
     let g = model.gravity;
     let base_a = Motion::new(0.0, -g[0], -g[1]);
-    for i in 1..model.nb {
-        let x = &data.x_world[i];
-        let v = x.inv_apply_motion(&data.v[i]);
-        let inertia = model.inertia[i].transform_to_parent(x);
-        out.s[i] = model.joint_type[i].world_s(x);
-        out.v[i] = v;
-        out.a[i] = x.inv_apply_motion(&data.a[i]);
-        out.i_c[i] = inertia;
-        out.beta_c[i] = beta(&inertia, &v);
-        out.f_ext_c[i] = match f_ext {
+    // local slices cut to the loops' length: no bounds checks, and the stores cannot alias them
+    let (x_world, v_body, a_body, f_body) =
+        (&data.x_world[..nb], &data.v[..nb], &data.a[..nb], &data.f[..nb]);
+    let (parent, joint, inertia) = (&model.parent[..nb], &model.joint_type[..nb], &model.inertia[..nb]);
+    let (s_all, v_all, a_all) = (&mut out.s[..nb], &mut out.v[..nb], &mut out.a[..nb]);
+    let (i_c, beta_c, f_ext_c) = (&mut out.i_c[..nb], &mut out.beta_c[..nb], &mut out.f_ext_c[..nb]);
+    for i in 1..nb {
+        let x = &x_world[i];
+        let v = x.inv_apply_motion(&v_body[i]);
+        let ic = inertia[i].transform_to_parent(x);
+        s_all[i] = joint[i].world_s(x);
+        v_all[i] = v;
+        a_all[i] = x.inv_apply_motion(&a_body[i]);
+        i_c[i] = ic;
+        beta_c[i] = beta(&ic, &v);
+        f_ext_c[i] = match f_ext {
             ExternalForces::World(fe) => fe[i - 1],
             ExternalForces::None | ExternalForces::Body(_) => Force::ZERO,
         };
     }
-    for i in (1..model.nb).rev() {
-        let p = model.parent[i];
-        let (s, ic, bc, fe) = (out.s[i], out.i_c[i], out.beta_c[i], out.f_ext_c[i]);
-        let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (out.v[p], out.a[p]) };
+    let (f_s_all, b_all, e_all) = (&mut out.f_s[..nb], &mut out.b[..nb], &mut out.e[..nb]);
+    let (phi_all, omega_all) = (&mut out.phi[..nb], &mut out.omega[..nb]);
+    let (psi_all, gamma_all, rows) = (&mut out.psi[..nb], &mut out.gamma[..nb], &mut out.rows[..ROWS * nb]);
+    for i in (1..nb).rev() {
+        let p = parent[i];
+        let (s, ic, bc, fe) = (s_all[i], i_c[i], beta_c[i], f_ext_c[i]);
+        let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (v_all[p], a_all[p]) };
         let psi = s.cross_motion(&w);
         let gamma = s.cross_motion(&alpha) - psi.cross_motion(&w);
-        let f = data.x_world[i].inv_apply_force(&data.f[i]);
-        out.f_s[i] = ic.mul_motion(&s);
-        out.b[i] = s.dot(&bc);
-        out.e[i] = s.cross_force(&fe);
-        out.phi[i] = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
-        out.omega[i] = bc * s.w - ic.mul_motion(&psi) * 2.0;
-        out.psi[i] = psi;
-        out.gamma[i] = gamma;
-        let (e, f_s, phi, omega) = (out.e[i], out.f_s[i], out.phi[i], out.omega[i]);
-        let comps = [
-            e.n, e.fx, e.fy, f_s.n, f_s.fx, f_s.fy, out.b[i], phi.n, phi.fx, phi.fy, omega.n, omega.fx,
-            omega.fy,
-        ];
-        for (k, v) in comps.into_iter().enumerate() {
-            out.rows[k * model.nb + i] = v;
+        let f = x_world[i].inv_apply_force(&f_body[i]);
+        let (f_s, b, e) = (ic.mul_motion(&s), s.dot(&bc), s.cross_force(&fe));
+        let phi = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
+        let omega = bc * s.w - ic.mul_motion(&psi) * 2.0;
+        (f_s_all[i], b_all[i], e_all[i], phi_all[i], omega_all[i]) = (f_s, b, e, phi, omega);
+        (psi_all[i], gamma_all[i]) = (psi, gamma);
+        if by_subtree {
+            let comps = [
+                e.n, e.fx, e.fy, f_s.n, f_s.fx, f_s.fy, b, phi.n, phi.fx, phi.fy, omega.n, omega.fx, omega.fy,
+            ];
+            for (row, v) in rows.chunks_exact_mut(nb).zip(comps) {
+                row[i] = v;
+            }
         }
         if p != 0 {
-            out.i_c[p] += ic;
-            out.beta_c[p] += bc;
-            out.f_ext_c[p] += fe;
+            i_c[p] += ic;
+            beta_c[p] += bc;
+            f_ext_c[p] += fe;
         }
     }
 }
 
 /// Step 3 of the module documentation: each body i with itself and its ancestors j (local
 /// slices: the stores into the matrices cannot alias the per-body vectors they read); by
-/// subtrees when every subtree is numbered consecutively.
-fn entries(model: &Model, out: &mut RneaDerivatives) {
+/// subtrees in vector lanes when every subtree is numbered consecutively and they are deep.
+fn entries(model: &Model, out: &mut RneaDerivatives, by_subtree: bool) {
     let (n, nb) = (model.nv(), model.nb);
     let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
     // a chain writes every entry; a tree leaves zeros where neither body is above the other
@@ -228,7 +248,7 @@ fn entries(model: &Model, out: &mut RneaDerivatives) {
         dq.fill(0.0);
         dqd.fill(0.0);
     }
-    if (1..nb).all(|j| model.topology.subtree_contiguous[j]) {
+    if by_subtree {
         entries_by_subtree(model, out);
         return;
     }
@@ -480,11 +500,11 @@ pub fn aba_derivatives(
     }
     articulated_solve(model, data, w, &mut out.rows, &mut out.work);
     let rows = &out.rows[..n * w];
-    let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice(), out.dqdd_dtau.as_mut_slice()];
-    for v in 0..w {
-        // per lane that holds a column (the last group's others are padding): its matrix and
-        // the column's offset, divided out once per group
-        let count = (3 * n - 4 * v).min(4);
+    let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice()];
+    for v in 0..(2 * n).div_ceil(4) {
+        // per lane that holds a column of the first 2n: its matrix and the column's offset,
+        // divided out once per group
+        let count = (2 * n - 4 * v).min(4);
         let lanes = [0, 1, 2, 3].map(|l| ((4 * v + l) / n, ((4 * v + l) % n) * n));
         let lanes = &lanes[..count];
         for k0 in (0..tail).step_by(4) {
@@ -498,6 +518,11 @@ pub fn aba_derivatives(
                 dst[m][col + k] = *x;
             }
         }
+    }
+    // H^-1 is symmetric: its row k, in joint k's row, is its column k
+    let flat: &[Real] = bytemuck::cast_slice(rows);
+    for (k, col) in out.dqdd_dtau.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        col.copy_from_slice(&flat[4 * w * k + 2 * n..4 * w * k + 3 * n]);
     }
     Ok(())
 }
@@ -628,6 +653,34 @@ mod tests {
         b.build().expect("valid tree")
     }
 
+    /// A deep tree numbered depth-first (every subtree consecutive: the entries by subtrees):
+    /// a chain of 10 with a branch of 3 on its fifth body, every joint kind.
+    fn deep_tree() -> Model {
+        let mut b = ModelBuilder::new();
+        for i in 0..13 {
+            let x = i as Real;
+            let parent = match i {
+                0 => "world".to_string(),
+                10 => "b5".to_string(),
+                _ => format!("b{i}"),
+            };
+            let joint = match i % 4 {
+                1 => JointSpec::prismatic(&format!("j{i}"), [(0.7 * x).cos(), (0.7 * x).sin()]),
+                3 => JointSpec::revolute_cw(&format!("j{i}")),
+                _ => JointSpec::revolute(&format!("j{i}")),
+            };
+            let inertia = Inertia::new(0.6 + 0.2 * x.sin().abs(), [0.05 * x, 0.02], 0.02 + 0.005 * x);
+            b.add_body(
+                &format!("b{}", i + 1),
+                &parent,
+                joint.at_pose(0.25, 0.05 * x.cos(), 0.2 * x),
+                inertia,
+            )
+            .expect("valid");
+        }
+        b.build().expect("valid tree")
+    }
+
     /// Central differences of the RNEA, step `h`, column by column.
     fn numeric(
         model: &Model,
@@ -656,13 +709,21 @@ mod tests {
     }
 
     /// Against central differences (step 1e-6, where their truncation and rounding errors are
-    /// both near 1e-9 of the scale) on a chain, the biped, the triple pendulum and a tree of
-    /// every joint kind in a numbering that is not depth-first, with no, world and body
+    /// both near 1e-9 of the scale) on a short and a long chain, the biped, the triple pendulum,
+    /// a tree of every joint kind in a numbering that is not depth-first and a deep one numbered
+    /// depth-first (the entries by ancestors and by subtrees), with no, world and body
     /// external forces: to 1e-7 of each matrix's largest entry.
     #[test]
     fn matches_central_differences() {
         let tree = mixed_tree();
-        let models = [models::revolute_chain(7), models::sagittal_biped(), models::triple_pendulum(), tree];
+        let models = [
+            models::revolute_chain(7),
+            models::revolute_chain(14),
+            models::sagittal_biped(),
+            models::triple_pendulum(),
+            tree,
+            deep_tree(),
+        ];
         for model in &models {
             let n = model.nv();
             let mut data = Data::new(model);
@@ -712,8 +773,13 @@ mod tests {
     /// each matrix's largest entry: two solves deep) and `d qdd / d tau H = I` to 1e-12.
     #[test]
     fn aba_derivatives_match_central_differences() {
-        let models =
-            [models::revolute_chain(5), models::revolute_chain(12), models::sagittal_biped(), mixed_tree()];
+        let models = [
+            models::revolute_chain(5),
+            models::revolute_chain(12),
+            models::sagittal_biped(),
+            mixed_tree(),
+            deep_tree(),
+        ];
         for model in &models {
             let n = model.nv();
             let (mut data, mut fd) = (Data::new(model), Data::new(model));
@@ -757,7 +823,7 @@ mod tests {
     /// forces): a workspace used at another state first gives exactly what a fresh one gives.
     #[test]
     fn aba_derivatives_do_not_depend_on_the_previous_call() {
-        for model in [models::revolute_chain(9), models::sagittal_biped(), mixed_tree()] {
+        for model in [models::revolute_chain(9), models::sagittal_biped(), mixed_tree(), deep_tree()] {
             let n = model.nv();
             let state = |s: Real| -> Vec<Real> { (0..n).map(|k| (s * (k as Real + 1.0)).sin()).collect() };
             let (q, qd, tau) = (state(0.8), state(1.3), state(2.1));
