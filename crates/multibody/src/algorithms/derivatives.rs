@@ -39,7 +39,7 @@
 
 use crate::algorithms::aba::{aba, aba_articulated};
 use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
-use crate::algorithms::ltdl::{ltdl_factor, solve_unchecked};
+use crate::algorithms::ltdl::{ltdl_factor, solve_chain_lanes};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::algorithms::short_chain::short_chain_applies;
 use crate::data::Data;
@@ -444,25 +444,38 @@ pub fn aba_derivatives(
     // `data` as they were
     derivatives_unchecked(model, data, &mut out.rnea, None, qd, &out.qdd, f_ext);
     if dense {
-        // H at the same poses, its factor, and the 3n columns solved in place
+        // H at the same poses, its factor, and the 3n columns solved four at a time in lanes
         if !short_chain_crba(model, data, None) {
             crba_unchecked(model, data);
         }
         data.l.copy_from(&data.h);
         ltdl_factor(model, &mut data.l)?;
-        for c in 0..n {
-            for (dst, src) in [(&mut out.dqdd_dq, &out.rnea.dtau_dq), (&mut out.dqdd_dqd, &out.rnea.dtau_dqd)]
-            {
-                let col = &mut dst.as_mut_slice()[c * n..(c + 1) * n];
-                for (d, s) in col.iter_mut().zip(&src.as_slice()[c * n..(c + 1) * n]) {
-                    *d = -s;
-                }
-                solve_unchecked(model, &data.l, col);
+        let (dq, dqd) = (out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice());
+        let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice(), out.dqdd_dtau.as_mut_slice()];
+        let column = |c: usize| match c / n {
+            0 => &dq[c * n..(c + 1) * n],
+            1 => &dqd[(c - n) * n..(c - n + 1) * n],
+            _ => &out.zeros[..n],
+        };
+        let mut b = [f64x4::ZERO; 7];
+        for c0 in (0..3 * n).step_by(4) {
+            // lane l: column c0 + l of [-d tau / d q, -d tau / d qd, I] (zero past 3n)
+            let src = [column(c0), column(c0 + 1), column(c0 + 2), column(c0 + 3)];
+            let sign = f64x4::from([0, 1, 2, 3].map(|l| if c0 + l < 2 * n { -1.0 } else { 1.0 }));
+            for (k, bk) in b.iter_mut().enumerate().take(n) {
+                *bk = f64x4::new(src.map(|s| s[k])) * sign;
             }
-            let col = &mut out.dqdd_dtau.as_mut_slice()[c * n..(c + 1) * n];
-            col.fill(0.0);
-            col[c] = 1.0;
-            solve_unchecked(model, &data.l, col);
+            let flat: &mut [Real] = bytemuck::cast_slice_mut(&mut b);
+            for c in (c0..c0 + 4).filter(|c| (2 * n..3 * n).contains(c)) {
+                flat[4 * (c - 2 * n) + c - c0] = 1.0;
+            }
+            solve_chain_lanes(data.l.as_slice(), n, &mut b);
+            for (l, c) in (c0..(c0 + 4).min(3 * n)).enumerate() {
+                let col = &mut dst[c / n][(c % n) * n..(c % n + 1) * n];
+                for (d, bk) in col.iter_mut().zip(&b) {
+                    *d = bk.as_array()[l];
+                }
+            }
         }
         return Ok(());
     }

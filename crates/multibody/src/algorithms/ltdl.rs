@@ -19,6 +19,7 @@ use crate::error::{Error, Result, check_vec};
 use crate::model::Model;
 use crate::spatial::{Real, fma};
 use nalgebra::{DMatrix, DVector};
+use wide::f64x4;
 
 /// Factorises `h` in place with the model's tree structure: on return its diagonal holds D and
 /// its strict upper triangle holds L transposed (`L_ki` at `(i, k)`, i < k); the strict lower
@@ -128,6 +129,45 @@ pub(crate) fn solve_fixed<const N: usize>(l: &[Real], b: &mut [Real]) {
         let mut acc = b[k];
         for i in 0..k {
             acc = fma(-c[k][i], b[i], acc);
+        }
+        b[k] = acc;
+    }
+}
+
+/// [`solve_fixed`] for four right-hand sides at once, one in each lane of `b` (the same
+/// operations, lane by lane), for a chain of `n` < 8 joints; `b` holds at least `n` entries.
+pub(crate) fn solve_chain_lanes(l: &[Real], n: usize, b: &mut [f64x4]) {
+    match n {
+        1 => solve_fixed_lanes::<1>(l, b),
+        2 => solve_fixed_lanes::<2>(l, b),
+        3 => solve_fixed_lanes::<3>(l, b),
+        4 => solve_fixed_lanes::<4>(l, b),
+        5 => solve_fixed_lanes::<5>(l, b),
+        6 => solve_fixed_lanes::<6>(l, b),
+        7 => solve_fixed_lanes::<7>(l, b),
+        _ => {}
+    }
+}
+
+/// [`solve_chain_lanes`] for one size.
+fn solve_fixed_lanes<const N: usize>(l: &[Real], b: &mut [f64x4]) {
+    let (Some(c), Some(b)) = (columns::<N>(l), b.first_chunk_mut::<N>()) else {
+        return;
+    };
+    let splat = f64x4::splat;
+    for k in (1..N).rev() {
+        let bk = b[k];
+        for i in 0..k {
+            b[i] = splat(c[k][i]).mul_neg_add(bk, b[i]);
+        }
+    }
+    for k in 0..N {
+        b[k] /= splat(c[k][k]);
+    }
+    for k in 1..N {
+        let mut acc = b[k];
+        for i in 0..k {
+            acc = splat(c[k][i]).mul_neg_add(b[i], acc);
         }
         b[k] = acc;
     }
