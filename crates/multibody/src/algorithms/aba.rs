@@ -35,8 +35,14 @@ pub fn aba<'a>(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<&'a DVector<Real>> {
+    // the kernel makes the same checks on its fixed-size arrays and declines a bad input,
+    // which the general checks then report
+    if let Some(r) = short_chain_fd(model, data, q, qd, tau, f_ext) {
+        r?;
+        return Ok(&data.qdd);
+    }
     check_inputs(model, q, qd, tau, f_ext)?;
-    aba_unchecked(model, data, q, qd, tau, f_ext)?;
+    aba_passes(model, data, q, qd, tau, f_ext)?;
     Ok(&data.qdd)
 }
 
@@ -69,10 +75,11 @@ pub fn aba_with_base_force<'a>(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<(&'a DVector<Real>, Force)> {
-    check_inputs(model, q, qd, tau, f_ext)?;
+    // the kernel checks its inputs as `check_inputs` does (see `aba`)
     let f1 = match short_chain_fd(model, data, q, qd, tau, f_ext) {
         Some(r) => r?,
         None => {
+            check_inputs(model, q, qd, tau, f_ext)?;
             aba_passes(model, data, q, qd, tau, f_ext)?;
             if model.nb < 2 {
                 return Ok((&data.qdd, Force::ZERO));

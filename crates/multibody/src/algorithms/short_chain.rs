@@ -70,8 +70,10 @@ pub(crate) fn short_chain_applies(model: &Model) -> bool {
 
 /// The steps of the module documentation for a chain of N joints: `data.qdd`, the poses and the
 /// body velocities `data.v` (body coordinates, as the ABA leaves them); returns the force across
-/// joint 1. `None` when an input has not N entries or a summed angle is not finite or out of the
-/// sine kernel's range.
+/// joint 1. `None` (nothing written) when an input fails [`crate::aba`]'s checks (an input
+/// without N entries or with a non-finite one), so that the caller's checks report it, and
+/// `None` (nothing written but the poses' stamp) when a summed angle is out of the sine kernel's
+/// range.
 #[inline(never)]
 fn forward_dynamics<const N: usize>(
     model: &Model,
@@ -87,6 +89,11 @@ fn forward_dynamics<const N: usize>(
     let sign: &[Real; N] = model.topology.signs.first_chunk()?;
     let (q, qd, tau): (&[Real; N], &[Real; N], &[Real; N]) =
         (q.try_into().ok()?, qd.try_into().ok()?, tau.try_into().ok()?);
+    // the checks of `aba` on the fixed-size arrays: one compare and AND per entry, unrolled
+    let finite = |v: &[Real; N]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+    if !(finite(q) & finite(qd) & finite(tau)) || f_ext.check(N).is_err() {
+        return None;
+    }
     let mut xw = [Transform::IDENTITY; N];
     summed_chain_poses(data, sign, q, x_tree, &mut xw)?;
     let c = chain_composites(inertia, &xw);
@@ -262,6 +269,50 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A bad input to a chain the kernel takes gets the general checks' typed error (the first
+    /// failing vector and its first bad index, or the size mismatch) from `aba` and
+    /// `aba_with_base_force`, and the kernel declines it without writing the accelerations.
+    #[test]
+    fn kernel_declines_bad_input_with_the_checks_errors() {
+        use crate::error::{Error, Location};
+        let m = chain(3);
+        let mut d = Data::new(&m);
+        let good = [0.1, -0.2, 0.3];
+        let f = [Force::new(0.1, 0.2, 0.3); 3];
+        aba(&m, &mut d, &good, &good, &good, ExternalForces::None).unwrap();
+        let before = d.qdd.clone();
+        let nan_at = |k: usize| {
+            let mut v = good;
+            v[k] = if k == 1 { Real::INFINITY } else { Real::NAN };
+            v
+        };
+        let cases: Vec<([Real; 3], [Real; 3], [Real; 3], Error)> = vec![
+            (nan_at(2), good, good, Error::NonFinite { what: "q", at: Location::Index(2) }),
+            (good, nan_at(1), nan_at(0), Error::NonFinite { what: "qd", at: Location::Index(1) }),
+            (good, good, nan_at(0), Error::NonFinite { what: "tau", at: Location::Index(0) }),
+        ];
+        for (q, qd, tau, want) in cases {
+            assert!(short_chain_fd(&m, &mut d, &q, &qd, &tau, ExternalForces::None).is_none());
+            assert_eq!(aba(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(), want);
+            assert_eq!(aba_with_base_force(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(), want);
+            assert_eq!(d.qdd, before);
+        }
+        let short = [0.1, 0.2];
+        let e = aba(&m, &mut d, &good, &short, &good, ExternalForces::None).unwrap_err();
+        assert_eq!(e, Error::SizeMismatch { what: "qd", expected: 3, got: 2 });
+        let long = [Force::ZERO; 4];
+        for fe in [ExternalForces::World(&long), ExternalForces::Body(&f[..2])] {
+            assert!(short_chain_fd(&m, &mut d, &good, &good, &good, fe).is_none());
+            let e = aba_with_base_force(&m, &mut d, &good, &good, &good, fe).unwrap_err();
+            assert!(matches!(e, Error::SizeMismatch { what: "external forces", expected: 3, .. }), "{e}");
+        }
+        let mut bad = f;
+        bad[1].fy = Real::NAN;
+        let e = aba(&m, &mut d, &good, &good, &good, ExternalForces::World(&bad)).unwrap_err();
+        assert_eq!(e, Error::NonFinite { what: "external force", at: Location::Index(1) });
+        assert_eq!(d.qdd, before);
     }
 
     /// A chain the kernel does not take (longer, or with a rotated placement) goes by the passes.
