@@ -56,21 +56,20 @@ fn check_len(n: usize, q: &[Real], qd: &[Real]) -> Result<(), Error> {
     Ok(())
 }
 
-/// The buffers of classical RK4 for `n` coordinates: the four stages' derivatives and the stage
-/// state.
+/// The buffers of classical RK4 for `n` coordinates: the four stages' derivatives (stage 0's
+/// velocities are the start state's, `k_q[0]` is unused) and the stage positions.
 #[derive(Clone, Debug, Default)]
 pub struct Rk4 {
     k_q: [Vec<Real>; 4],
     k_qd: [Vec<Real>; 4],
     q_s: Vec<Real>,
-    qd_s: Vec<Real>,
 }
 
 impl Rk4 {
     /// Buffers for `n` coordinates.
     pub fn new(n: usize) -> Self {
         let z = || vec![0.0; n];
-        Rk4 { k_q: [z(), z(), z(), z()], k_qd: [z(), z(), z(), z()], q_s: z(), qd_s: z() }
+        Rk4 { k_q: [Vec::new(), z(), z(), z()], k_qd: [z(), z(), z(), z()], q_s: z() }
     }
 
     /// The number of coordinates.
@@ -99,20 +98,28 @@ impl Rk4 {
         let n = self.len();
         check_len(n, q, qd)?;
         f(0, t, q, qd, &mut self.k_qd[0])?;
-        self.k_q[0].copy_from_slice(qd);
+        // the stage velocities are kept where the stages read them (`k_q[s]`, with `k_q[0]`
+        // the start's `qd` itself): nothing is copied
         for s in 1..4 {
             let ch = RK4_NODES[s] * h;
+            let (before, rest) = self.k_q.split_at_mut(s);
+            let kq_prev: &[Real] = if s == 1 { qd } else { &before[s - 1] };
+            let (kq_prev, kqd_prev) = (&kq_prev[..n], &self.k_qd[s - 1][..n]);
+            let (q_s, qd_s) = (&mut self.q_s[..n], &mut rest[0][..n]);
             for k in 0..n {
-                self.q_s[k] = q[k] + ch * self.k_q[s - 1][k];
-                self.qd_s[k] = qd[k] + ch * self.k_qd[s - 1][k];
+                q_s[k] = q[k] + ch * kq_prev[k];
+                qd_s[k] = qd[k] + ch * kqd_prev[k];
             }
-            f(s, t + ch, &self.q_s, &self.qd_s, &mut self.k_qd[s])?;
-            self.k_q[s].copy_from_slice(&self.qd_s);
+            f(s, t + ch, q_s, qd_s, &mut self.k_qd[s])?;
         }
-        let (kq, kqd) = (&self.k_q, &self.k_qd);
+        let [_, kq1, kq2, kq3] = &self.k_q;
+        let [kqd0, kqd1, kqd2, kqd3] = &self.k_qd;
+        let (kq1, kq2, kq3) = (&kq1[..n], &kq2[..n], &kq3[..n]);
+        let (kqd0, kqd1, kqd2, kqd3) = (&kqd0[..n], &kqd1[..n], &kqd2[..n], &kqd3[..n]);
         for k in 0..n {
-            q[k] += h / 6.0 * (kq[0][k] + 2.0 * kq[1][k] + 2.0 * kq[2][k] + kq[3][k]);
-            qd[k] += h / 6.0 * (kqd[0][k] + 2.0 * kqd[1][k] + 2.0 * kqd[2][k] + kqd[3][k]);
+            // q first: its sum takes the start's qd
+            q[k] += h / 6.0 * (qd[k] + 2.0 * kq1[k] + 2.0 * kq2[k] + kq3[k]);
+            qd[k] += h / 6.0 * (kqd0[k] + 2.0 * kqd1[k] + 2.0 * kqd2[k] + kqd3[k]);
         }
         Ok(())
     }
@@ -215,6 +222,43 @@ mod tests {
         let ratio = err(20) / err(40);
         assert!((ratio - 16.0).abs() < 0.5, "ratio {ratio}");
         assert!(err(100) < 1e-9);
+    }
+
+    /// One step on a coupled nonlinear system against the textbook tableau written out on
+    /// copies (stage states, four slopes, the weighted sum), to the last bit.
+    #[test]
+    fn rk4_step_is_the_textbook_tableau() {
+        let f = |q: &[Real], qd: &[Real]| [-q[0].sin() - 0.3 * qd[1], q[0] * q[1] - 0.2 * qd[0] * qd[0]];
+        let (q0, qd0) = ([0.7, -0.4], [0.9, 0.25]);
+        let (t, h) = (0.3, 0.05);
+        let mut x = [q0[0], q0[1], qd0[0], qd0[1]];
+        let deriv = |x: &[Real; 4]| {
+            let a = f(&x[..2], &x[2..]);
+            [x[2], x[3], a[0], a[1]]
+        };
+        let mut k = [[0.0; 4]; 4];
+        k[0] = deriv(&x);
+        for s in 1..4 {
+            let c = RK4_NODES[s] * h;
+            let xs: [Real; 4] = std::array::from_fn(|i| x[i] + c * k[s - 1][i]);
+            k[s] = deriv(&xs);
+        }
+        for i in 0..4 {
+            x[i] += h / 6.0 * (k[0][i] + 2.0 * k[1][i] + 2.0 * k[2][i] + k[3][i]);
+        }
+        let (mut q, mut qd) = (q0, qd0);
+        let mut rk = Rk4::new(2);
+        let mut times = Vec::new();
+        rk.step::<Error, _>(t, h, &mut q, &mut qd, |s, ts, qs, qds, qdd| {
+            times.push(ts);
+            assert_eq!(qs.len() + qds.len(), 4, "stage {s}");
+            qdd.copy_from_slice(&f(qs, qds));
+            Ok(())
+        })
+        .unwrap();
+        assert_eq!([q[0], q[1], qd[0], qd[1]], x);
+        assert_eq!(rk.qdd(3), &k[3][2..]);
+        assert_eq!(times, [t, t + 0.5 * h, t + 0.5 * h, t + h]);
     }
 
     #[test]
