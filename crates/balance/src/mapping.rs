@@ -181,36 +181,39 @@ impl Mapping {
             u.copy_from_slice(tau_a);
             return;
         }
-        let n = self.n();
-        for j in 0..n {
-            let mut s = 0.0;
-            for i in 0..n {
-                s += self.g[(i, j)] * tau_a[i];
-            }
-            u[j] = s;
-        }
+        mul_transposed(&self.g, tau_a, u);
     }
 
     /// `tau_a = G^-T u` (eq. 43).
     pub fn tau_from_u(&self, u: &[Real], tau_a: &mut [Real]) {
-        let n = self.n();
-        for j in 0..n {
-            let mut s = 0.0;
-            for i in 0..n {
-                s += self.g_inv[(i, j)] * u[i];
-            }
-            tau_a[j] = s;
-        }
+        mul_transposed(&self.g_inv, u, tau_a);
     }
 }
 
+/// `out = a x`, each entry summed in column order, on the column-major storage cut to its
+/// shape (one bounds check per vector instead of one per entry).
 fn mul(a: &DMatrix<Real>, x: &[Real], out: &mut [Real]) {
-    for i in 0..a.nrows() {
+    let (r, c) = a.shape();
+    let (a, x, out) = (&a.as_slice()[..r * c], &x[..c], &mut out[..r]);
+    for i in 0..r {
         let mut s = 0.0;
-        for j in 0..a.ncols() {
-            s += a[(i, j)] * x[j];
+        for j in 0..c {
+            s += a[j * r + i] * x[j];
         }
         out[i] = s;
+    }
+}
+
+/// `out = a^T x` for a square `a`, each entry the dot product of a column with `x` in row order.
+fn mul_transposed(a: &DMatrix<Real>, x: &[Real], out: &mut [Real]) {
+    let n = a.nrows();
+    let (x, out) = (&x[..n], &mut out[..n]);
+    for (o, col) in out.iter_mut().zip(a.as_slice().chunks_exact(n)) {
+        let mut s = 0.0;
+        for i in 0..n {
+            s += col[i] * x[i];
+        }
+        *o = s;
     }
 }
 
