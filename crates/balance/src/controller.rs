@@ -587,7 +587,8 @@ impl Controller {
             }
             .into());
         }
-        if reference.y2.iter().chain(reference.y3.iter().flatten()).any(|x| !x.is_finite()) {
+        let finite = |ok: bool, x: &Real| ok & x.is_finite();
+        if !(reference.y2.iter().fold(true, finite) & reference.y3.as_flattened().iter().fold(true, finite)) {
             return Err(MbError::NonFinite {
                 what: "reference (y2 or y3)",
                 at: Location::Argument("reference"),

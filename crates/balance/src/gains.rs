@@ -38,8 +38,7 @@ use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::{LoopData, projection};
 use planar_multibody::{
-    Data, Force, Inertia, Motion, Poses, Real, body_point_velocity, crba_rows_at_poses,
-    forward_kinematics_vel,
+    Data, Force, Inertia, Motion, Poses, Real, crba_rows_at_poses, forward_kinematics_vel,
 };
 
 /// The natural time constant of toppling, `Tc^2 = I / (m g c_y)` (eq. 16).
@@ -479,12 +478,14 @@ pub fn plant_gains<'w>(
     gk.support = support;
     gk.com = [whole.h[0] / m - support[0], whole.h[1] / m - support[1]];
     let (mut l, mut p0, mut py) = (0.0, 0.0, 0.0);
-    for j in 0..=n {
-        l += rows[(1, j)] * qd_aug[j];
-        p0 += rows[(0, j)] * qd_aug[j];
+    // column-major: the column of q index j holds H_0j and H_1j
+    let columns = rows.as_slice().chunks_exact(2);
+    for (j, (h, &qdj)) in columns.zip(&qd_aug[..=n]).enumerate() {
+        l += h[1] * qdj;
+        p0 += h[0] * qdj;
         // the vertical momentum: s = [0, 0, 1] against I^c_j s_j
         if j >= 1 {
-            py += composites.force_world(j + 1).fy * qd_aug[j];
+            py += f_w[j + 1].fy * qdj;
         }
     }
     gk.com_vel = [p0 / m, py / m];
@@ -502,8 +503,14 @@ pub fn plant_gains<'w>(
     gk.h11 = rows[(1, 1)];
     // a tree with G = I: M = I, the products are the rows themselves (O(n) in all)
     let fast = loops.is_none() && mapping.is_identity();
+    // on the column-major storages: H_r(i+2) at 2 (i + 2) + r, M_ik at k rows(M) + i
+    let (h_rows, m_cols, m_rows) = (rows.as_slice(), mm.as_slice(), mm.nrows());
     let col = |r: usize, k: usize| -> Real {
-        if fast { rows[(r, k + 2)] } else { (0..n1).map(|i| rows[(r, i + 2)] * mm[(i, k)]).sum() }
+        if fast {
+            h_rows[2 * (k + 2) + r]
+        } else {
+            (0..n1).map(|i| h_rows[2 * (i + 2) + r] * m_cols[k * m_rows + i]).sum()
+        }
     };
     gk.h02 = col(0, 0);
     gk.h12 = col(1, 0);
@@ -583,13 +590,22 @@ pub fn plant_gains<'w>(
     gk.y3_y3dot = s;
 
     // 6. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
+    // the buffers cut to the bodies once: no bounds check per entry in the loops below
     let nb = aug.nb();
+    let (inertias, parents) = (&aug.inertias()[..nb], &aug.parents()[..nb]);
+    let (x_world, v_body, i_c) = (&data.x_world()[..nb], &data.v()[..nb], &data.i_c_world()[..nb]);
+    let (dh, di, s_w) = (&mut dh[..nb], &mut di[..nb], &s_w[..nb]);
+    let (vel_w, s_dot_w, f_dot_w) = (&mut vel_w[..nb], &mut s_dot_w[..nb], &mut f_dot_w[..nb]);
+    let (hdot0, hdot1) = (&mut hdot0[..nb - 1], &mut hdot1[..nb - 1]);
     for k in 1..nb {
-        let inertia = &aug.inertias()[k];
+        let inertia = &inertias[k];
         if inertia.m > 0.0 {
             let c_local = inertia.com();
-            let c_w = data.x_world()[k].inv_apply_point(c_local);
-            let (cd_w, _) = body_point_velocity(data, k, c_local);
+            let x = &x_world[k];
+            let c_w = x.inv_apply_point(c_local);
+            // the centre of mass's world velocity (`body_point_velocity`)
+            let v = v_body[k];
+            let cd_w = x.inv_rotate([v.vx - v.w * c_local[1], v.vy + v.w * c_local[0]]);
             dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
             di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
         } else {
@@ -598,7 +614,7 @@ pub fn plant_gains<'w>(
         }
     }
     for k in (2..nb).rev() {
-        let p = aug.parents()[k];
+        let p = parents[k];
         let (dhk, dik) = (dh[k], di[k]);
         dh[p][0] += dhk[0];
         dh[p][1] += dhk[1];
@@ -608,9 +624,9 @@ pub fn plant_gains<'w>(
     let s1 = s_w[2];
     for b in 1..nb {
         let s = s_w[b];
-        let v_w = data.x_world()[b].inv_apply_motion(&data.v()[b]);
+        let v_w = x_world[b].inv_apply_motion(&v_body[b]);
         let s_dot = v_w.cross_motion(&s);
-        let ic_w = composites.composite_world(b);
+        let ic_w = i_c[b];
         let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
         let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
         vel_w[b] = v_w;

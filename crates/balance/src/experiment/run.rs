@@ -532,7 +532,11 @@ impl Experiment {
         row[c.cx] = pg.com[0] - pg.support[0];
         row[c.l] = pg.l;
         // a trace never holds a non-finite number: the run ends there instead
-        if let Some(k) = row.iter().position(|x| !x.is_finite()) {
+        // the test without the index first (no early exit, so it vectorises), the index only for
+        // the fall
+        if !row.iter().fold(true, |ok, x| ok & x.is_finite())
+            && let Some(k) = row.iter().position(|x| !x.is_finite())
+        {
             if self.fall.is_none() {
                 let quantity = self.recorder.trace.names[k].clone();
                 self.fall = Some(Fall { t, kind: FallKind::NonFinite { quantity }, gv_y2: pg.gv });
