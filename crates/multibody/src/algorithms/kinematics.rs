@@ -149,12 +149,20 @@ pub(crate) fn x_up_from(jt: JointType, q: Real, sq: Real, cq: Real, x_tree: &Tra
 
 #[inline]
 pub(crate) fn velocities(model: &Model, data: &mut Data, qd: &[Real]) {
-    data.v[0] = Motion::ZERO;
-    for i in 1..model.nb {
-        let p = model.parent[i];
-        let mut v = data.x_up[i].apply_motion(&data.v[p]);
-        model.joint_type[i].add_s(&mut v, qd[i - 1]);
-        data.v[i] = v;
+    // as in `poses`: the parent's velocity from registers when it is the body just done, every
+    // slice cut to the loop's length
+    let nb = model.nb;
+    let (v_all, x_up) = (&mut data.v[..nb], &data.x_up[..nb]);
+    let (joint, parent, qd) = (&model.joint_type[..nb], &model.parent[..nb], &qd[..nb - 1]);
+    v_all[0] = Motion::ZERO;
+    let mut prev = Motion::ZERO;
+    for i in 1..nb {
+        let p = parent[i];
+        let vp = if p == i - 1 { prev } else { v_all[p] };
+        let mut v = x_up[i].apply_motion(&vp);
+        joint[i].add_s(&mut v, qd[i - 1]);
+        v_all[i] = v;
+        prev = v;
     }
 }
 
