@@ -288,7 +288,7 @@ mod tests {
             v[k] = if k == 1 { Real::INFINITY } else { Real::NAN };
             v
         };
-        let cases: Vec<([Real; 3], [Real; 3], [Real; 3], Error)> = vec![
+        let cases = [
             (nan_at(2), good, good, Error::NonFinite { what: "q", at: Location::Index(2) }),
             (good, nan_at(1), nan_at(0), Error::NonFinite { what: "qd", at: Location::Index(1) }),
             (good, good, nan_at(0), Error::NonFinite { what: "tau", at: Location::Index(0) }),
@@ -296,7 +296,10 @@ mod tests {
         for (q, qd, tau, want) in cases {
             assert!(short_chain_fd(&m, &mut d, &q, &qd, &tau, ExternalForces::None).is_none());
             assert_eq!(aba(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(), want);
-            assert_eq!(aba_with_base_force(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(), want);
+            assert_eq!(
+                aba_with_base_force(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(),
+                want
+            );
             assert_eq!(d.qdd, before);
         }
         let short = [0.1, 0.2];
