@@ -71,6 +71,8 @@ pub struct RneaDerivatives {
     omega: Vec<Force>,
     psi: Vec<Motion>,
     gamma: Vec<Motion>,
+    /// Per body, world coordinates: the joint force `F_i` (summed over the subtree).
+    f_joint: Vec<Force>,
     /// `e`, `F^s`, `b`, `Phi` and `Omega` again, by component (`ROWS` rows of `nb`, in that
     /// order), for the entries' vector loops over a subtree's bodies.
     rows: Vec<Real>,
@@ -99,6 +101,7 @@ impl RneaDerivatives {
             omega: vec![Force::ZERO; nb],
             psi: vec![Motion::ZERO; nb],
             gamma: vec![Motion::ZERO; nb],
+            f_joint: vec![Force::ZERO; nb],
             rows: vec![0.0; ROWS * nb],
         }
     }
@@ -138,24 +141,32 @@ pub fn rnea_derivatives(
             got: out.dtau_dq.nrows(),
         });
     }
-    derivatives_unchecked(model, data, out, Some(q), qd, qdd, f_ext);
+    derivatives_unchecked(model, data, out, Some(q), false, qd, qdd, f_ext);
     Ok(())
 }
 
 /// [`rnea_derivatives`] after its checks; with `q` `None` at the poses already in `data` (the
-/// ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed twice).
+/// ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed twice), and with
+/// `aba_motion` at the velocities and accelerations that the ABA's passes left there too, which
+/// is all that the joint forces in world coordinates need (no pass of inverse dynamics).
+#[allow(clippy::too_many_arguments)]
 fn derivatives_unchecked(
     model: &Model,
     data: &mut Data,
     out: &mut RneaDerivatives,
     q: Option<&[Real]>,
+    aba_motion: bool,
     qd: &[Real],
     qdd: &[Real],
     f_ext: ExternalForces,
 ) {
-    let mut tau = std::mem::take(&mut data.tau);
-    rnea_passes(model, data, q, Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
-    data.tau = tau;
+    // the velocities and accelerations at qdd: the RNEA's (which leaves its tau in `data`), or
+    // the ABA's passes' that are already there
+    if !aba_motion {
+        let mut tau = std::mem::take(&mut data.tau);
+        rnea_passes(model, data, q, Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
+        data.tau = tau;
+    }
     // the entries by subtrees where they are long enough for the vector loops to pay (more than
     // five bodies in a body's chain of ancestors on average; docs/benchmarks.md, "Measured
     // choices") and numbered consecutively
@@ -175,7 +186,9 @@ fn beta(inertia: &Inertia, v: &Motion) -> Force {
     Force::new(2.0 * (c[0] * v.vx + c[1] * v.vy), -2.0 * p.fy, 2.0 * p.fx)
 }
 
-/// Steps 1 and 2 of the module documentation, after the RNEA's passes (body coordinates).
+/// Steps 1 and 2 of the module documentation, from the poses, velocities and accelerations in
+/// `data` (body coordinates): the joint forces `F_i` are summed in world coordinates over each
+/// subtree, `I_k a_k + v_k x* I_k v_k` less the external force per body.
 fn world_passes(
     model: &Model,
     data: &Data,
@@ -187,24 +200,28 @@ fn world_passes(
     let g = model.gravity;
     let base_a = Motion::new(0.0, -g[0], -g[1]);
     // local slices cut to the loops' length: no bounds checks, and the stores cannot alias them
-    let (x_world, v_body, a_body, f_body) =
-        (&data.x_world[..nb], &data.v[..nb], &data.a[..nb], &data.f[..nb]);
+    let (x_world, v_body, a_body) = (&data.x_world[..nb], &data.v[..nb], &data.a[..nb]);
     let (parent, joint, inertia) = (&model.parent[..nb], &model.joint_type[..nb], &model.inertia[..nb]);
     let (s_all, v_all, a_all) = (&mut out.s[..nb], &mut out.v[..nb], &mut out.a[..nb]);
     let (i_c, beta_c, f_ext_c) = (&mut out.i_c[..nb], &mut out.beta_c[..nb], &mut out.f_ext_c[..nb]);
+    let f_joint = &mut out.f_joint[..nb];
     for i in 1..nb {
         let x = &x_world[i];
         let v = x.inv_apply_motion(&v_body[i]);
+        let a = x.inv_apply_motion(&a_body[i]);
         let ic = inertia[i].transform_to_parent(x);
         s_all[i] = joint[i].world_s(x);
         v_all[i] = v;
-        a_all[i] = x.inv_apply_motion(&a_body[i]);
+        a_all[i] = a;
         i_c[i] = ic;
         beta_c[i] = beta(&ic, &v);
-        f_ext_c[i] = match f_ext {
-            ExternalForces::World(fe) => fe[i - 1],
-            ExternalForces::None | ExternalForces::Body(_) => Force::ZERO,
+        let (fe, fe_all) = match f_ext {
+            ExternalForces::World(fe) => (fe[i - 1], fe[i - 1]),
+            ExternalForces::Body(fe) => (Force::ZERO, x.inv_apply_force(&fe[i - 1])),
+            ExternalForces::None => (Force::ZERO, Force::ZERO),
         };
+        f_ext_c[i] = fe;
+        f_joint[i] = ic.mul_motion(&a) + v.cross_force(&ic.mul_motion(&v)) - fe_all;
     }
     let (f_s_all, b_all, e_all) = (&mut out.f_s[..nb], &mut out.b[..nb], &mut out.e[..nb]);
     let (phi_all, omega_all) = (&mut out.phi[..nb], &mut out.omega[..nb]);
@@ -215,7 +232,7 @@ fn world_passes(
         let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (v_all[p], a_all[p]) };
         let psi = s.cross_motion(&w);
         let gamma = s.cross_motion(&alpha) - psi.cross_motion(&w);
-        let f = x_world[i].inv_apply_force(&f_body[i]);
+        let f = f_joint[i];
         let (f_s, b, e) = (ic.mul_motion(&s), s.dot(&bc), s.cross_force(&fe));
         let phi = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
         let omega = bc * s.w - ic.mul_motion(&psi) * 2.0;
@@ -233,6 +250,7 @@ fn world_passes(
             i_c[p] += ic;
             beta_c[p] += bc;
             f_ext_c[p] += fe;
+            f_joint[p] += f;
         }
     }
 }
@@ -440,9 +458,10 @@ pub fn aba_derivatives(
         });
     }
     check_vec("qdd", &out.qdd, n)?;
-    // at the forward dynamics' poses; the RNEA's passes leave the ABA's articulated inertias in
-    // `data` as they were
-    derivatives_unchecked(model, data, &mut out.rnea, None, qd, &out.qdd, f_ext);
+    // at the forward dynamics' poses, and after the passes at their velocities and accelerations
+    // (the short-chain kernel leaves no accelerations: an RNEA's passes form them, leaving the
+    // rest of `data` as it was)
+    derivatives_unchecked(model, data, &mut out.rnea, None, !dense, qd, &out.qdd, f_ext);
     if dense {
         // H at the same poses, its factor, and the 3n columns solved four at a time in lanes
         if !short_chain_crba(model, data, None) {
