@@ -578,11 +578,10 @@ fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], 
     let (parent, joint, children) = (&model.parent[..nb], &model.joint_type[..nb], &model.children[..nb]);
     let (x_up, u_vec, d_inv) = (&data.x_up[..nb], &data.u_vec[..nb], &data.d_inv[..nb]);
     let (b, work) = (&mut b[..n * w], &mut work[..3 * nb * w]);
-    let splat = f64x4::splat;
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
-        let (s, x, uv, up) = (joint[i].s(), x_up[i], u_vec[i], parent[i]);
+        let (up, k) = (parent[i], Lanes::of(joint[i], &x_up[i], &u_vec[i], d_inv[i]));
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
         let (head, tail) = work.split_at_mut(3 * w * i);
@@ -592,68 +591,138 @@ fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], 
         let (pn, rest) = tail[..3 * w].split_at(w);
         let (px, py) = rest.split_at(w);
         let bi = &mut b[(i - 1) * w..i * w];
-        let (sw, sx, sy) = (splat(s.w), splat(s.vx), splat(s.vy));
-        // u = b - S^T p
-        let u = |b: f64x4, pn: f64x4, px: f64x4, py: f64x4| b - sy.mul_add(py, sx.mul_add(px, sw * pn));
         if up == 0 {
-            for (((b, &pn), &px), &py) in bi.iter_mut().zip(pn).zip(px).zip(py) {
-                *b = u(*b, pn, px, py);
+            for v in 0..dense {
+                bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
+            }
+            for v in skip..w {
+                bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
             }
             continue;
         }
-        let first = children[up].iter().max() == Some(&i);
-        let (un, ux, uy, di) = (splat(uv.n), splat(uv.fx), splat(uv.fy), splat(d_inv[i]));
-        let (c, sn, rx, ry) = (splat(x.c), splat(x.s), splat(x.r[0]), splat(x.r[1]));
         let (qn, rest) = head[3 * w * up..3 * w * (up + 1)].split_at_mut(w);
         let (qx, qy) = rest.split_at_mut(w);
+        let first = children[up].iter().max() == Some(&i);
         if first {
             for q in [&mut *qn, &mut *qx, &mut *qy] {
                 q[dense..skip].fill(f64x4::ZERO);
             }
         }
-        let (qn, qx, qy, bi) = (&mut qn[..w], &mut qx[..w], &mut qy[..w], &mut bi[..w]);
-        let (pn, px, py) = (&pn[..w], &px[..w], &py[..w]);
-        let mut step = |v: usize| {
-            let (pn, px, py) = (pn[v], px[v], py[v]);
-            let ui = u(bi[v], pn, px, py);
-            bi[v] = ui;
-            let k = ui * di;
-            let (f_n, fx, fy) = (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py));
-            // x_up^T f: rotated back, then the moment of the shifted force
-            let (gx, gy) = (sn.mul_neg_add(fy, c * fx), sn.mul_add(fx, c * fy));
-            let gn = rx.mul_add(gy, ry.mul_neg_add(gx, f_n));
-            if first {
-                (qn[v], qx[v], qy[v]) = (gn, gx, gy);
-            } else {
-                (qn[v], qx[v], qy[v]) = (qn[v] + gn, qx[v] + gx, qy[v] + gy);
-            }
-        };
-        (0..dense).for_each(&mut step);
-        (skip..w).for_each(step);
+        let (p, q) = ([pn, px, py], [qn, qx, qy]);
+        match (joint[i].is_revolute(), first) {
+            (true, true) => inward::<true, true>(&k, bi, p, q, dense, skip),
+            (true, false) => inward::<true, false>(&k, bi, p, q, dense, skip),
+            (false, true) => inward::<false, true>(&k, bi, p, q, dense, skip),
+            (false, false) => inward::<false, false>(&k, bi, p, q, dense, skip),
+        }
     }
     for i in 1..nb {
-        let (s, x, uv, up) = (joint[i].s(), x_up[i], u_vec[i], parent[i]);
+        let (up, k) = (parent[i], Lanes::of(joint[i], &x_up[i], &u_vec[i], d_inv[i]));
         let (head, tail) = work.split_at_mut(3 * w * i);
         let (an, rest) = head[3 * w * up..3 * w * (up + 1)].split_at(w);
         let (ax, ay) = rest.split_at(w);
         let (on, rest) = tail[..3 * w].split_at_mut(w);
         let (ox, oy) = rest.split_at_mut(w);
         let bi = &mut b[(i - 1) * w..i * w];
-        let (sw, sx, sy) = (splat(s.w), splat(s.vx), splat(s.vy));
-        let (un, ux, uy, di) = (splat(uv.n), splat(uv.fx), splat(uv.fy), splat(d_inv[i]));
-        let (c, sn, rx, ry) = (splat(x.c), splat(x.s), splat(x.r[0]), splat(x.r[1]));
-        let (an, ax, ay, on, ox, oy) =
-            (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
-        for v in 0..w {
-            let (an, ax, ay) = (an[v], ax[v], ay[v]);
-            // x_up a_p: the velocity of the point at the body's origin, then rotated
-            let (vx, vy) = (ry.mul_neg_add(an, ax), rx.mul_add(an, ay));
-            let (wx, wy) = (c.mul_add(vx, sn * vy), sn.mul_neg_add(vx, c * vy));
-            let xi = (bi[v] - uy.mul_add(wy, ux.mul_add(wx, un * an))) * di;
-            bi[v] = xi;
-            on[v] = sw.mul_add(xi, an);
-            ox[v] = sx.mul_add(xi, wx);
-            oy[v] = sy.mul_add(xi, wy);
+        if joint[i].is_revolute() {
+            outward::<true>(&k, bi, [an, ax, ay], [on, ox, oy]);
+        } else {
+            outward::<false>(&k, bi, [an, ax, ay], [on, ox, oy]);
+        }
+    }
+}
+
+/// One body's data for [`articulated_solve`], each in all four lanes: `S`, `U`, `1 / D`, the
+/// rotation and the translation of `x_up`.
+struct Lanes {
+    s: [f64x4; 3],
+    u: [f64x4; 3],
+    d_inv: f64x4,
+    c: f64x4,
+    sn: f64x4,
+    r: [f64x4; 2],
+}
+
+impl Lanes {
+    #[inline(always)]
+    fn of(joint: crate::joint::JointType, x: &crate::spatial::Transform, u: &Force, d_inv: Real) -> Self {
+        let (s, splat) = (joint.s(), f64x4::splat);
+        Lanes {
+            s: [splat(s.w), splat(s.vx), splat(s.vy)],
+            u: [splat(u.n), splat(u.fx), splat(u.fy)],
+            d_inv: splat(d_inv),
+            c: splat(x.c),
+            sn: splat(x.s),
+            r: [splat(x.r[0]), splat(x.r[1])],
+        }
+    }
+
+    /// `u = b - S^T p`.
+    #[inline(always)]
+    fn u(&self, b: f64x4, pn: f64x4, px: f64x4, py: f64x4) -> f64x4 {
+        b - self.s[2].mul_add(py, self.s[1].mul_add(px, self.s[0] * pn))
+    }
+}
+
+/// The inward step of [`articulated_solve`] at one body over the groups `0..dense` and
+/// `skip..`: `b <- u`, and its parent's `q <- (or +=) x_up^T (p + U u / D)`; for a revolute
+/// joint (`S = (+-1, 0, 0)`) `S^T p` is one product, and the parent's first writer assigns.
+#[inline(always)]
+fn inward<const REVOLUTE: bool, const FIRST: bool>(
+    k: &Lanes,
+    b: &mut [f64x4],
+    [pn, px, py]: [&[f64x4]; 3],
+    [qn, qx, qy]: [&mut [f64x4]; 3],
+    dense: usize,
+    skip: usize,
+) {
+    let w = b.len();
+    let (pn, px, py, qn, qx, qy) = (&pn[..w], &px[..w], &py[..w], &mut qn[..w], &mut qx[..w], &mut qy[..w]);
+    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.u, k.r, (k.c, k.sn, k.d_inv));
+    let mut step = |v: usize| {
+        let (pn, px, py) = (pn[v], px[v], py[v]);
+        let ui = if REVOLUTE { k.s[0].mul_neg_add(pn, b[v]) } else { k.u(b[v], pn, px, py) };
+        b[v] = ui;
+        let k = ui * di;
+        let (f_n, fx, fy) = (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py));
+        // x_up^T f: rotated back, then the moment of the shifted force
+        let (gx, gy) = (sn.mul_neg_add(fy, c * fx), sn.mul_add(fx, c * fy));
+        let gn = rx.mul_add(gy, ry.mul_neg_add(gx, f_n));
+        if FIRST {
+            (qn[v], qx[v], qy[v]) = (gn, gx, gy);
+        } else {
+            (qn[v], qx[v], qy[v]) = (qn[v] + gn, qx[v] + gx, qy[v] + gy);
+        }
+    };
+    (0..dense).for_each(&mut step);
+    (skip..w).for_each(step);
+}
+
+/// The outward step of [`articulated_solve`] at one body: `b <- x = (u - U^T a') / D` with
+/// `a' = x_up a_p`, and the body's `a = a' + S x`; for a revolute joint only the angular part
+/// takes `S x`.
+#[inline(always)]
+fn outward<const REVOLUTE: bool>(
+    k: &Lanes,
+    b: &mut [f64x4],
+    [an, ax, ay]: [&[f64x4]; 3],
+    [on, ox, oy]: [&mut [f64x4]; 3],
+) {
+    let w = b.len();
+    let (an, ax, ay, on, ox, oy) = (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
+    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.u, k.r, (k.c, k.sn, k.d_inv));
+    for v in 0..w {
+        let (an, ax, ay) = (an[v], ax[v], ay[v]);
+        // x_up a_p: the velocity of the point at the body's origin, then rotated
+        let (vx, vy) = (ry.mul_neg_add(an, ax), rx.mul_add(an, ay));
+        let (wx, wy) = (c.mul_add(vx, sn * vy), sn.mul_neg_add(vx, c * vy));
+        let xi = (b[v] - uy.mul_add(wy, ux.mul_add(wx, un * an))) * di;
+        b[v] = xi;
+        on[v] = k.s[0].mul_add(xi, an);
+        if REVOLUTE {
+            (ox[v], oy[v]) = (wx, wy);
+        } else {
+            (ox[v], oy[v]) = (k.s[1].mul_add(xi, wx), k.s[2].mul_add(xi, wy));
         }
     }
 }
