@@ -367,6 +367,11 @@ pub struct AbaDerivatives {
     rows: Vec<f64x4>,
     /// A column of zeros (the source of the identity's and the padding's lanes).
     zeros: Vec<Real>,
+    /// Per lane c of the groups: its matrix (0 `d tau / d q`, 1 `d tau / d qd`, 2 the identity,
+    /// 3 padding) and its column's offset in it (`(c mod n) n`; 0 for the last two), and per
+    /// group the sign of its lanes' entries (`-1` for the first two matrices).
+    lane: Vec<(usize, usize)>,
+    sign: Vec<f64x4>,
     /// Per body, three rows of `width` vectors: the articulated forces of the inward pass, then
     /// the accelerations of the outward pass, component by component.
     work: Vec<f64x4>,
@@ -387,6 +392,12 @@ impl AbaDerivatives {
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
             zeros: vec![0.0; n],
+            lane: (0..4 * width)
+                .map(|c| if c < 2 * n { (c / n, (c % n) * n) } else { ((c / n).min(3), 0) })
+                .collect(),
+            sign: (0..width)
+                .map(|v| f64x4::from([0, 1, 2, 3].map(|l| if 4 * v + l < 2 * n { -1.0 } else { 1.0 })))
+                .collect(),
             work: vec![f64x4::ZERO; 3 * model.nb * width],
             width,
         }
@@ -501,27 +512,24 @@ pub fn aba_derivatives(
     // the 3n solves side by side: the columns of [-d tau / d q, -d tau / d qd, I] transposed
     // into rows, solved, and transposed back, four columns and four rows at a time
     let w = out.width;
-    let (dq, dqd) = (out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice());
-    let zeros = &out.zeros[..n];
-    let column = |c: usize| match c / n {
-        0 => &dq[c * n..(c + 1) * n],
-        1 => &dqd[(c - n) * n..(c - n + 1) * n],
-        _ => zeros,
-    };
+    let srcs = [out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice(), &out.zeros[..n]];
+    let (lane, sign) = (&out.lane[..4 * w], &out.sign[..w]);
     let rows = &mut out.rows[..n * w];
-    let tail = n - n % 4;
+    let quads = n / 4;
     for v in 0..w {
-        let c = 4 * v;
-        let src = [column(c), column(c + 1), column(c + 2), column(c + 3)];
-        let sign = f64x4::from([0, 1, 2, 3].map(|l| if c + l < 2 * n { -1.0 } else { 1.0 }));
-        for k0 in (0..tail).step_by(4) {
+        let src = [0, 1, 2, 3].map(|l| {
+            let (m, at) = lane[4 * v + l];
+            &srcs[m.min(2)][at..at + n]
+        });
+        for k0 in (0..quads).map(|k| 4 * k) {
             let t = f64x4::transpose(src.map(|s| f64x4::new([s[k0], s[k0 + 1], s[k0 + 2], s[k0 + 3]])));
+            let block = &mut rows[k0 * w..(k0 + 4) * w];
             for (j, t) in t.into_iter().enumerate() {
-                rows[(k0 + j) * w + v] = t * sign;
+                block[j * w + v] = t * sign[v];
             }
         }
-        for k in tail..n {
-            rows[k * w + v] = f64x4::new(src.map(|s| s[k])) * sign;
+        for k in 4 * quads..n {
+            rows[k * w + v] = f64x4::new(src.map(|s| s[k])) * sign[v];
         }
     }
     let flat: &mut [Real] = bytemuck::cast_slice_mut(rows);
@@ -534,18 +542,16 @@ pub fn aba_derivatives(
     let rows = &out.rows[..n * w];
     let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice()];
     for v in 0..(2 * n).div_ceil(4) {
-        // per lane that holds a column of the first 2n: its matrix and the column's offset,
-        // divided out once per group
-        let count = (2 * n - 4 * v).min(4);
-        let lanes = [0, 1, 2, 3].map(|l| ((4 * v + l) / n, ((4 * v + l) % n) * n));
-        let lanes = &lanes[..count];
-        for k0 in (0..tail).step_by(4) {
-            let t = f64x4::transpose([0, 1, 2, 3].map(|j| rows[(k0 + j) * w + v]));
+        // the lanes that hold a column of the first 2n
+        let lanes = &lane[4 * v..(4 * v + 4).min(2 * n)];
+        for k0 in (0..quads).map(|k| 4 * k) {
+            let block = &rows[k0 * w..(k0 + 4) * w];
+            let t = f64x4::transpose([block[v], block[w + v], block[2 * w + v], block[3 * w + v]]);
             for (&(m, col), t) in lanes.iter().zip(t) {
                 dst[m][col + k0..][..4].copy_from_slice(t.as_array());
             }
         }
-        for k in tail..n {
+        for k in 4 * quads..n {
             for (&(m, col), x) in lanes.iter().zip(rows[k * w + v].as_array()) {
                 dst[m][col + k] = *x;
             }
