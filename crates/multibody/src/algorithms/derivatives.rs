@@ -24,16 +24,22 @@
 //!    zero.
 //!
 //! External forces given in body coordinates turn with their bodies, so only world ones give
-//! `F^ext` terms. Cost: O(n) for the passes and O(n d) dot products for a tree of depth d.
+//! `F^ext` terms. Cost: O(n) for the passes and O(n d) dot products for a tree of depth d; in a
+//! deep tree numbered depth-first, per body j the entries of its subtree's bodies side by side
+//! in vector lanes (column j's contiguous rows, and row j's entries).
 //!
 //! The forward dynamics' derivatives follow by the chain rule through `tau(q, qd, qdd(q, qd,
 //! tau)) = tau`: `d qdd / d q = -H^-1 d tau / d q`, `d qdd / d qd = -H^-1 d tau / d qd`,
-//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd`; each of the
-//! 3n columns is one solve with H by the ABA's inward and outward passes on the articulated
-//! inertias it left (RBDA table 7.1 with no velocity, gravity or external force), O(n) each,
-//! four side by side in vector lanes, so O(n^2) in all ([`aba_derivatives`]). A chain of fewer
-//! than 8 joints that `aba` gives to its fixed-size kernel solves with H's LTDL factor instead
-//! (O(n^2) per column, cheaper than the passes at those sizes).
+//! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd` (the joint
+//! forces from the ABA's own velocities and accelerations). The 3n columns are solved with H by
+//! the ABA's inward and outward passes on the articulated inertias it left (RBDA table 7.1 with
+//! no velocity, gravity or external force), O(n) per column, O(n^2) in all
+//! ([`aba_derivatives`]): transposed into rows (one per joint variable, its entries of every
+//! column in vector lanes), so that each body's step loads its joint's data once and runs over
+//! all 3n columns; the identity's columns skip the bodies numbered above their own in the inward
+//! pass, where they are zero. A chain of fewer than 8 joints that `aba` gives to its fixed-size
+//! kernel solves with H's LTDL factor instead, four columns at a time in lanes (O(n^2) per
+//! column, cheaper than the passes at those sizes).
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
