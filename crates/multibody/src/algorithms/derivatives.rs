@@ -315,43 +315,53 @@ fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
         [row(7), row(8), row(9)],
         [row(10), row(11), row(12)],
     );
-    // bodies k..k+4 of a component, and a body's 3-vector
-    let load = |a: &[Real], k: usize| a[k..].first_chunk::<4>().map_or(f64x4::ZERO, |&v| f64x4::from(v));
-    let dot4 = |[w, x, y]: [f64x4; 3], a: &[&[Real]; 3], k: usize| {
-        y.mul_add(load(a[2], k), x.mul_add(load(a[1], k), w * load(a[0], k)))
-    };
     let dot1 =
         |m: Motion, a: &[&[Real]; 3], k: usize| m.vy.mul_add(a[2][k], m.vx.mul_add(a[1][k], m.w * a[0][k]));
     let splat3 = |m: Motion| [f64x4::splat(m.w), f64x4::splat(m.vx), f64x4::splat(m.vy)];
+    // a component's bodies from..end in fours, cut to `quads` (every bound then known)
+    fn fours(a: &[Real], from: usize, end: usize, quads: usize) -> &[[Real; 4]] {
+        &a[from..end].as_chunks::<4>().0[..quads]
+    }
     for j in 1..nb {
         let (c, end) = (j - 1, model.topology.subtree_end[j]);
         let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
-        let (s4, p4, g4) = (splat3(sj), splat3(pj), splat3(gj));
+        let ([sw, sx, sy], [pw, px, py], [gw, gx, gy]) = (splat3(sj), splat3(pj), splat3(gj));
         let (col_q, col_qd) = (&mut dq[c * n..(c + 1) * n], &mut dqd[c * n..(c + 1) * n]);
         // i in the subtree of j: row i, column j
-        let mut i = j;
-        while i + 4 <= end {
-            let q = -(dot4(s4, &e, i) + dot4(g4, &f_s, i));
-            let qd = s4[0].mul_add(load(b, i), f64x4::splat(-2.0) * dot4(p4, &f_s, i));
-            col_q[i - 1..i + 3].copy_from_slice(q.as_array());
-            col_qd[i - 1..i + 3].copy_from_slice(qd.as_array());
-            i += 4;
+        let quads = (end - j) / 4;
+        let [e0, e1, e2] = e.map(|a| fours(a, j, end, quads));
+        let [f0, f1, f2] = f_s.map(|a| fours(a, j, end, quads));
+        let b4 = fours(b, j, end, quads);
+        let (cq, cqd) = (&mut col_q[j - 1..end - 1], &mut col_qd[j - 1..end - 1]);
+        let (cq4, cqd4) = (&mut cq.as_chunks_mut::<4>().0[..quads], &mut cqd.as_chunks_mut::<4>().0[..quads]);
+        for k in 0..quads {
+            let v = f64x4::from;
+            let (f0, f1, f2) = (v(f0[k]), v(f1[k]), v(f2[k]));
+            let se = sy.mul_add(v(e2[k]), sx.mul_add(v(e1[k]), sw * v(e0[k])));
+            let q = -gy.mul_add(f2, gx.mul_add(f1, gw.mul_add(f0, se)));
+            let pf = py.mul_add(f2, px.mul_add(f1, pw * f0));
+            let qd = sw.mul_add(v(b4[k]), f64x4::splat(-2.0) * pf);
+            cq4[k] = q.to_array();
+            cqd4[k] = qd.to_array();
         }
-        for i in i..end {
+        for i in j + 4 * quads..end {
             col_q[i - 1] = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
             col_qd[i - 1] = sj.w.mul_add(b[i], -2.0 * dot1(pj, &f_s, i));
         }
         // j a proper ancestor of i: row j, column i
-        let mut i = j + 1;
-        while i + 4 <= end {
-            let (q, qd) = (dot4(s4, &phi, i).to_array(), dot4(s4, &omega, i).to_array());
-            let at = (i - 1) * n + c;
+        let quads = (end - j - 1) / 4;
+        let [h0, h1, h2] = phi.map(|a| fours(a, j + 1, end, quads));
+        let [o0, o1, o2] = omega.map(|a| fours(a, j + 1, end, quads));
+        for k in 0..quads {
+            let v = f64x4::from;
+            let q = sy.mul_add(v(h2[k]), sx.mul_add(v(h1[k]), sw * v(h0[k]))).to_array();
+            let qd = sy.mul_add(v(o2[k]), sx.mul_add(v(o1[k]), sw * v(o0[k]))).to_array();
+            let at = (j + 4 * k) * n + c;
             let (dq, dqd) = (&mut dq[at..at + 3 * n + 1], &mut dqd[at..at + 3 * n + 1]);
             (dq[0], dq[n], dq[2 * n], dq[3 * n]) = (q[0], q[1], q[2], q[3]);
             (dqd[0], dqd[n], dqd[2 * n], dqd[3 * n]) = (qd[0], qd[1], qd[2], qd[3]);
-            i += 4;
         }
-        for i in i..end {
+        for i in j + 1 + 4 * quads..end {
             dq[(i - 1) * n + c] = dot1(sj, &phi, i);
             dqd[(i - 1) * n + c] = dot1(sj, &omega, i);
         }
@@ -649,6 +659,8 @@ fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], 
 struct Lanes {
     s: [f64x4; 3],
     u: [f64x4; 3],
+    /// `U / D`.
+    ud: [f64x4; 3],
     d_inv: f64x4,
     c: f64x4,
     sn: f64x4,
@@ -662,6 +674,7 @@ impl Lanes {
         Lanes {
             s: [splat(s.w), splat(s.vx), splat(s.vy)],
             u: [splat(u.n), splat(u.fx), splat(u.fy)],
+            ud: [splat(u.n * d_inv), splat(u.fx * d_inv), splat(u.fy * d_inv)],
             d_inv: splat(d_inv),
             c: splat(x.c),
             sn: splat(x.s),
@@ -710,7 +723,7 @@ fn inward<const REVOLUTE: bool, const FIRST: bool>(
     (skip..w).for_each(step);
 }
 
-/// The outward step of [`articulated_solve`] at one body: `b <- x = (u - U^T a') / D` with
+/// The outward step of [`articulated_solve`] at one body: `b <- x = u / D - (U / D)^T a'` with
 /// `a' = x_up a_p`, and the body's `a = a' + S x`; for a revolute joint only the angular part
 /// takes `S x`.
 #[inline(always)]
@@ -722,13 +735,13 @@ fn outward<const REVOLUTE: bool>(
 ) {
     let w = b.len();
     let (an, ax, ay, on, ox, oy) = (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
-    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.u, k.r, (k.c, k.sn, k.d_inv));
+    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.ud, k.r, (k.c, k.sn, k.d_inv));
     for v in 0..w {
         let (an, ax, ay) = (an[v], ax[v], ay[v]);
         // x_up a_p: the velocity of the point at the body's origin, then rotated
         let (vx, vy) = (ry.mul_neg_add(an, ax), rx.mul_add(an, ay));
         let (wx, wy) = (c.mul_add(vx, sn * vy), sn.mul_neg_add(vx, c * vy));
-        let xi = (b[v] - uy.mul_add(wy, ux.mul_add(wx, un * an))) * di;
+        let xi = uy.mul_neg_add(wy, ux.mul_neg_add(wx, un.mul_neg_add(an, b[v] * di)));
         b[v] = xi;
         on[v] = k.s[0].mul_add(xi, an);
         if REVOLUTE {
