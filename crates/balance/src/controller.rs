@@ -35,7 +35,7 @@ use crate::lqr::{LqrLaw, LqrWeights};
 use crate::mapping::Mapping;
 use crate::system::BalanceSystem;
 use nalgebra::{Complex, DMatrix, Matrix4};
-use planar_multibody::check::vector as check_vec;
+use planar_multibody::check::{all_finite, vector as check_vec};
 use planar_multibody::{Data, Error as MbError, ExternalForces, Force, Location, Real, aba, rnea};
 
 /// The commanded motion, in y coordinates (`y = G^-1 q_a`).
@@ -587,8 +587,7 @@ impl Controller {
             }
             .into());
         }
-        let finite = |ok: bool, x: &Real| ok & x.is_finite();
-        if !(reference.y2.iter().fold(true, finite) & reference.y3.as_flattened().iter().fold(true, finite)) {
+        if !(all_finite(&reference.y2) & all_finite(reference.y3.as_flattened())) {
             return Err(MbError::NonFinite {
                 what: "reference (y2 or y3)",
                 at: Location::Argument("reference"),

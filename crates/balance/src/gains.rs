@@ -38,7 +38,7 @@ use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::{LoopData, projection};
 use planar_multibody::{
-    Data, Force, Inertia, Motion, Poses, Real, crba_rows_at_poses, forward_kinematics_vel,
+    Data, Force, Inertia, Motion, Poses, Real, composites_at_poses, forward_kinematics_vel,
 };
 
 /// The natural time constant of toppling, `Tc^2 = I / (m g c_y)` (eq. 16).
@@ -189,8 +189,6 @@ pub struct Workspace {
     pub(crate) qdd_aug: Vec<Real>,
     /// Rows 0 and 1 of the augmented H.
     pub(crate) rows: DMatrix<Real>,
-    /// No rows (0 x (n + 1)): the composites' inward pass alone.
-    no_rows: DMatrix<Real>,
     /// Per augmented body, whether it is in the subtree of body 1 (the carriage) and of body 2
     /// (the support): where rows 0 and 1 of H have entries.
     below: [Vec<bool>; 2],
@@ -270,7 +268,6 @@ impl Workspace {
             qd_aug: vec![0.0; n + 1],
             qdd_aug: vec![0.0; n + 1],
             rows: DMatrix::zeros(2, n + 1),
-            no_rows: DMatrix::zeros(0, n + 1),
             below: [1, 2].map(|root| {
                 let mut inside = vec![false; nb];
                 for b in root..nb {
@@ -431,7 +428,6 @@ pub fn plant_gains<'w>(
         h_y2,
         f_y2,
         f_support,
-        no_rows,
         below,
         s_w,
         f_w,
@@ -443,7 +439,7 @@ pub fn plant_gains<'w>(
     // rows 0 and 1 from the composites of the inward pass (H_bc = S_b . F_c for c in the
     // subtree of b, plus the armature on the diagonal; H_10 = S_1 . F_2): two dot products per
     // entry instead of the general row extraction's ancestor walks and subtree flags
-    let composites = crba_rows_at_poses(aug, data, poses, &[], no_rows)?;
+    let composites = composites_at_poses(aug, data, poses)?;
     let data = composites.data();
     {
         let (s_carriage, s_support) = (composites.axis_world(1), composites.axis_world(2));

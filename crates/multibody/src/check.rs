@@ -11,13 +11,19 @@ pub fn vector(what: &'static str, v: &[Real], expected: usize) -> Result<()> {
     if v.len() != expected {
         return Err(Error::SizeMismatch { what, expected, got: v.len() });
     }
-    // the test without the index, which only the error needs, and without an early exit, so
-    // that it vectorises (a compare and an AND per pair of entries instead of a branch each)
-    if v.iter().fold(true, |ok, x| ok & x.is_finite()) {
+    // the test without the index, which only the error needs
+    if all_finite(v) {
         return Ok(());
     }
     let i = v.iter().position(|x| !x.is_finite()).unwrap_or_default();
     Err(Error::NonFinite { what, at: Location::Index(i) })
+}
+
+/// Whether every entry of `v` is finite, tested without an early exit so that it vectorises (a
+/// compare and an AND per pair of entries instead of a branch each).
+#[inline]
+pub fn all_finite(v: &[Real]) -> bool {
+    v.iter().fold(true, |ok, x| ok & x.is_finite())
 }
 
 /// `x` is finite; else [`Error::NonFinite`] naming `what` at `at`.

@@ -90,9 +90,24 @@ impl LinkShape {
 
     /// Signed height of the shape's lowest point above the ground (negative: below it). Every
     /// shape is convex, so its lowest point is the bottom of its tight bounding box: the signed
-    /// distance to the half-space `y <= height` that parry's contact query gives (tested).
+    /// distance to the half-space `y <= height` that parry's contact query gives (tested). A
+    /// capsule's and a disc's in closed form: the lower end point of the segment, or the centre,
+    /// less the radius (the same box, without forming the pose and the box).
     pub fn height_above(&self, data: &Data, ground: &Ground) -> Real {
-        self.shape.compute_aabb(&self.world_pose(data)).mins.y - ground.height
+        let x = &data.x_world[self.body];
+        let world_y = |p: [Real; 2]| x.inv_apply_point(p)[1];
+        if let Some(c) = self.shape.as_capsule() {
+            let (a, b) = (c.segment.a, c.segment.b);
+            let (ya, yb) = (
+                world_y(self.shape_x_body.inv_apply_point([a.x, a.y])),
+                world_y(self.shape_x_body.inv_apply_point([b.x, b.y])),
+            );
+            ya.min(yb) - c.radius - ground.height
+        } else if let Some(b) = self.shape.as_ball() {
+            world_y(self.shape_x_body.r) - b.radius - ground.height
+        } else {
+            self.shape.compute_aabb(&self.world_pose(data)).mins.y - ground.height
+        }
     }
 }
 
@@ -547,6 +562,47 @@ pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String
 mod tests {
     use super::*;
     use parry2d_f64::shape::Cuboid;
+
+    /// The closed forms of `height_above` (capsules, discs) against parry's bounding boxes, to
+    /// 1e-14: a URDF biped's contact shapes (rectangles, capsules and discs on offset, rotated
+    /// frames) and skeletons with and without a radius, at many poses.
+    #[cfg(feature = "urdf")]
+    #[test]
+    fn closed_form_heights_match_parry() {
+        use crate::urdf::{LoadOptions, load};
+        use crate::{forward_kinematics, models};
+        let p = format!("{}/../../tests/data/biped.urdf", env!("CARGO_MANIFEST_DIR"));
+        let (biped, report) =
+            load(&p, &LoadOptions { lock_nonplanar: true, ..LoadOptions::default() }).unwrap();
+        let pendulum = models::triple_pendulum();
+        let cases = [
+            (biped.clone(), report.geometry.for_contact(&biped, 0.0)),
+            (biped.clone(), skeleton(&biped, 0.0)),
+            (pendulum.clone(), skeleton(&pendulum, 0.03)),
+            (pendulum.clone(), skeleton(&pendulum, 0.0)),
+        ];
+        let ground = Ground { height: 0.05 };
+        let mut closed = 0;
+        for (model, shapes) in &cases {
+            closed += shapes
+                .shapes
+                .iter()
+                .filter(|s| s.shape.as_capsule().is_some() || s.shape.as_ball().is_some())
+                .count();
+            let mut d = Data::new(model);
+            for s in 0..20 {
+                let q: Vec<Real> =
+                    (0..model.nv()).map(|j| 2.5 * ((1 + 3 * j + 7 * s) as Real * 0.37).sin()).collect();
+                forward_kinematics(model, &mut d, &q).unwrap();
+                for shape in &shapes.shapes {
+                    let want = shape.shape.compute_aabb(&shape.world_pose(&d)).mins.y - ground.height;
+                    let got = shape.height_above(&d, &ground);
+                    assert!((got - want).abs() < 1e-14, "state {s}, {}: {got} vs {want}", shape.link);
+                }
+            }
+        }
+        assert!(closed >= 8, "the closed forms are exercised ({closed})");
+    }
 
     #[test]
     fn hull_of_square_with_interior_points() {

@@ -57,10 +57,10 @@ fn check_len(n: usize, q: &[Real], qd: &[Real]) -> Result<(), Error> {
 }
 
 /// The buffers of classical RK4 for `n` coordinates: the four stages' derivatives (stage 0's
-/// velocities are the start state's, `k_q[0]` is unused) and the stage positions.
+/// velocities are the start state's, so `k_q` holds stages 1-3's) and the stage positions.
 #[derive(Clone, Debug, Default)]
 pub struct Rk4 {
-    k_q: [Vec<Real>; 4],
+    k_q: [Vec<Real>; 3],
     k_qd: [Vec<Real>; 4],
     q_s: Vec<Real>,
 }
@@ -69,7 +69,7 @@ impl Rk4 {
     /// Buffers for `n` coordinates.
     pub fn new(n: usize) -> Self {
         let z = || vec![0.0; n];
-        Rk4 { k_q: [Vec::new(), z(), z(), z()], k_qd: [z(), z(), z(), z()], q_s: z() }
+        Rk4 { k_q: [z(), z(), z()], k_qd: [z(), z(), z(), z()], q_s: z() }
     }
 
     /// The number of coordinates.
@@ -98,12 +98,12 @@ impl Rk4 {
         let n = self.len();
         check_len(n, q, qd)?;
         f(0, t, q, qd, &mut self.k_qd[0])?;
-        // the stage velocities are kept where the stages read them (`k_q[s]`, with `k_q[0]`
-        // the start's `qd` itself): nothing is copied
+        // the stage velocities are kept where the stages read them (`k_q[s - 1]`, stage 0's
+        // being the start's `qd` itself): nothing is copied
         for s in 1..4 {
             let ch = RK4_NODES[s] * h;
-            let (before, rest) = self.k_q.split_at_mut(s);
-            let kq_prev: &[Real] = if s == 1 { qd } else { &before[s - 1] };
+            let (before, rest) = self.k_q.split_at_mut(s - 1);
+            let kq_prev: &[Real] = if s == 1 { qd } else { &before[s - 2] };
             let (kq_prev, kqd_prev) = (&kq_prev[..n], &self.k_qd[s - 1][..n]);
             let (q_s, qd_s) = (&mut self.q_s[..n], &mut rest[0][..n]);
             for k in 0..n {
@@ -112,7 +112,7 @@ impl Rk4 {
             }
             f(s, t + ch, q_s, qd_s, &mut self.k_qd[s])?;
         }
-        let [_, kq1, kq2, kq3] = &self.k_q;
+        let [kq1, kq2, kq3] = &self.k_q;
         let [kqd0, kqd1, kqd2, kqd3] = &self.k_qd;
         let (kq1, kq2, kq3) = (&kq1[..n], &kq2[..n], &kq3[..n]);
         let (kqd0, kqd1, kqd2, kqd3) = (&kqd0[..n], &kqd1[..n], &kqd2[..n], &kqd3[..n]);

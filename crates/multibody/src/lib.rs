@@ -42,7 +42,7 @@ pub mod urdf;
 
 pub use actuation::{Actuation, joint_efforts};
 pub use algorithms::aba::{aba, aba_with_base_force};
-pub use algorithms::crba::{Composites, crba, crba_rows, crba_rows_at_poses};
+pub use algorithms::crba::{Composites, composites_at_poses, crba, crba_rows, crba_rows_at_poses};
 pub use algorithms::derivatives::{AbaDerivatives, RneaDerivatives, aba_derivatives, rnea_derivatives};
 pub use algorithms::energy::{kinetic_energy, potential_energy, total_energy};
 pub use algorithms::kinematics::{

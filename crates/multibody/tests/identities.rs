@@ -346,12 +346,18 @@ fn at_poses_variants_match_the_full_algorithms() {
         let tau = rnea(&model, &mut data, &q, &qd, &qdd, ExternalForces::None).unwrap().clone();
         let mut rows = DMatrix::zeros(2.min(nv), nv);
         let pick: Vec<usize> = (0..2.min(nv)).map(|k| (k * 7 + seed as usize) % nv).collect();
-        crba_rows(&model, &mut data, &q, &pick, &mut rows).unwrap();
+        let f_rows: Vec<_> = {
+            let c = crba_rows(&model, &mut data, &q, &pick, &mut rows).unwrap();
+            (1..model.nb()).map(|i| c.force_world(i)).collect()
+        };
         let mut other = Data::new(&model);
         let poses = forward_kinematics_vel(&model, &mut other, &q, &qd).unwrap();
         let mut rows2 = DMatrix::zeros(pick.len(), nv);
         crba_rows_at_poses(&model, &mut other, poses, &pick, &mut rows2).unwrap();
         assert_eq!(rows, rows2, "seed {seed}");
+        // the composites alone, at the same poses: those the rows were made of
+        let c = composites_at_poses(&model, &mut other, poses).unwrap();
+        assert!((1..model.nb()).all(|i| c.force_world(i) == f_rows[i - 1]), "seed {seed}");
         let tau2 = rnea_at_poses(&model, &mut other, poses, &qd, &qdd, ExternalForces::None).unwrap();
         assert!(max_abs((&tau - tau2).as_slice()) < 1e-12, "seed {seed}");
         // poses of another configuration: the old token is stale, the new one gives that
@@ -364,6 +370,7 @@ fn at_poses_variants_match_the_full_algorithms() {
             crba_rows_at_poses(&model, &mut other, poses, &pick, &mut rows2),
             Err(Error::StalePoses { .. })
         ));
+        assert!(matches!(composites_at_poses(&model, &mut other, poses), Err(Error::StalePoses { .. })));
         let tau3 = rnea_at_poses(&model, &mut other, new, &qd, &qdd, ExternalForces::None).unwrap().clone();
         let tau_other = rnea(&model, &mut data, &q_other, &qd, &qdd, ExternalForces::None).unwrap();
         assert!(max_abs((&tau3 - tau_other).as_slice()) < 1e-12);

@@ -532,9 +532,8 @@ impl Experiment {
         row[c.cx] = pg.com[0] - pg.support[0];
         row[c.l] = pg.l;
         // a trace never holds a non-finite number: the run ends there instead
-        // the test without the index first (no early exit, so it vectorises), the index only for
-        // the fall
-        if !row.iter().fold(true, |ok, x| ok & x.is_finite())
+        // the test without the index first, the index only for the fall
+        if !planar_multibody::check::all_finite(row)
             && let Some(k) = row.iter().position(|x| !x.is_finite())
         {
             if self.fall.is_none() {

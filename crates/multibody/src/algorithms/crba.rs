@@ -381,6 +381,15 @@ pub fn crba_rows_at_poses<'a>(
     Ok(Composites { data })
 }
 
+/// The [`Composites`] alone (CRBA's O(n) inward pass, no row of H) at the poses of the token
+/// `poses`, for a caller that forms the entries it needs from them. A stale token is refused
+/// ([`Error::StalePoses`]).
+pub fn composites_at_poses<'a>(model: &Model, data: &'a mut Data, poses: Poses) -> Result<Composites<'a>> {
+    data.check_poses(poses, "composites_at_poses")?;
+    inward(model, data);
+    Ok(Composites { data })
+}
+
 /// What the rows of [`crba_rows`] are made of, per body `i`, in world coordinates: the joint
 /// axis `S^w_i`, the composite inertia `I^c_i` of the subtree at `i`, and `F_i = I^c_i S^w_i`
 /// (so that `H_ij = S^w_i . F_j` for `i` an ancestor of `j`); with the `Data` they were computed

@@ -50,8 +50,9 @@ use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::algorithms::short_chain::short_chain_applies;
 use crate::data::Data;
 use crate::error::{Result, check_vec};
+use crate::joint::JointType;
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real};
+use crate::spatial::{Force, Inertia, Motion, Real, Transform};
 use nalgebra::DMatrix;
 use wide::f64x4;
 
@@ -669,7 +670,7 @@ struct Lanes {
 
 impl Lanes {
     #[inline(always)]
-    fn of(joint: crate::joint::JointType, x: &crate::spatial::Transform, u: &Force, d_inv: Real) -> Self {
+    fn of(joint: JointType, x: &Transform, u: &Force, d_inv: Real) -> Self {
         let (s, splat) = (joint.s(), f64x4::splat);
         Lanes {
             s: [splat(s.w), splat(s.vx), splat(s.vy)],

@@ -24,6 +24,7 @@ use crate::algorithms::crba::chain_composites;
 use crate::algorithms::kinematics::summed_chain_poses;
 use crate::algorithms::ltdl::{factor_fixed, solve_fixed};
 use crate::algorithms::rnea::ExternalForces;
+use crate::check::all_finite;
 use crate::data::Data;
 use crate::error::Result;
 use crate::model::Model;
@@ -90,8 +91,7 @@ fn forward_dynamics<const N: usize>(
     let (q, qd, tau): (&[Real; N], &[Real; N], &[Real; N]) =
         (q.try_into().ok()?, qd.try_into().ok()?, tau.try_into().ok()?);
     // the checks of `aba` on the fixed-size arrays: one compare and AND per entry, unrolled
-    let finite = |v: &[Real; N]| v.iter().fold(true, |ok, x| ok & x.is_finite());
-    if !(finite(q) & finite(qd) & finite(tau)) || f_ext.check(N).is_err() {
+    if !(all_finite(q) & all_finite(qd) & all_finite(tau)) || f_ext.check(N).is_err() {
         return None;
     }
     let mut xw = [Transform::IDENTITY; N];
