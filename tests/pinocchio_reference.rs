@@ -392,13 +392,13 @@ fn derivatives_match_pinocchio() {
         let mut fwd = AbaDerivatives::new(model);
         aba_derivatives(model, d, &mut fwd, &q, &qd, &tau_in, ExternalForces::None).unwrap();
         for (what, ours, reference) in [
-            ("d tau / d q", inv.dtau_dq(), &c.drnea_dq),
-            ("d tau / d qd", inv.dtau_dqd(), &c.drnea_dqd),
-            ("d qdd / d q", fwd.dqdd_dq(), &c.daba_dq),
-            ("d qdd / d qd", fwd.dqdd_dqd(), &c.daba_dqd),
-            ("d qdd / d tau (Minv)", fwd.dqdd_dtau(), &c.daba_dtau),
+            ("d tau / d q", inv.dtau_dq().clone(), &c.drnea_dq),
+            ("d tau / d qd", inv.dtau_dqd().clone(), &c.drnea_dqd),
+            ("d qdd / d q", fwd.dqdd_dq().clone_owned(), &c.daba_dq),
+            ("d qdd / d qd", fwd.dqdd_dqd().clone_owned(), &c.daba_dqd),
+            ("d qdd / d tau (Minv)", fwd.dqdd_dtau().clone_owned(), &c.daba_dtau),
         ] {
-            worst.check(r, what, c, k, &m.mat(ours), &reference.concat(), TOL_DERIVATIVES);
+            worst.check(r, what, c, k, &m.mat(&ours), &reference.concat(), TOL_DERIVATIVES);
         }
     });
     worst.print();

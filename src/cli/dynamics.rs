@@ -258,9 +258,9 @@ fn derivatives(
     if let Some(tau) = tau {
         let mut d = AbaDerivatives::new(model);
         aba_derivatives(model, data, &mut d, q, qd, tau, none).map_err(|e| e.to_string())?;
-        put("daba_dq", "d qdd / d q", d.dqdd_dq())?;
-        put("daba_dqd", "d qdd / d qd", d.dqdd_dqd())?;
-        put("daba_dtau", "d qdd / d tau", d.dqdd_dtau())?;
+        put("daba_dq", "d qdd / d q", &d.dqdd_dq().clone_owned())?;
+        put("daba_dqd", "d qdd / d qd", &d.dqdd_dqd().clone_owned())?;
+        put("daba_dtau", "d qdd / d tau", &d.dqdd_dtau().clone_owned())?;
     }
     Ok(())
 }

@@ -132,8 +132,8 @@ pub fn linearize(
     let mut a = DMatrix::zeros(2 * n, 2 * n);
     let mut b = DMatrix::zeros(2 * n, actuated.len());
     a.view_mut((0, n), (n, n)).fill_with_identity();
-    a.view_mut((n, 0), (n, n)).copy_from(der.dqdd_dq());
-    a.view_mut((n, n), (n, n)).copy_from(der.dqdd_dqd());
+    a.view_mut((n, 0), (n, n)).copy_from(&der.dqdd_dq());
+    a.view_mut((n, n), (n, n)).copy_from(&der.dqdd_dqd());
     for (c, &k) in actuated.iter().enumerate() {
         b.view_mut((n, c), (n, 1)).copy_from(&der.dqdd_dtau().column(k));
     }

@@ -502,9 +502,9 @@ proptest! {
             for (name, got, want) in [
                 ("d tau / d q", rd.dtau_dq().clone(), central(false, 0)),
                 ("d tau / d qd", rd.dtau_dqd().clone(), central(false, 1)),
-                ("d qdd / d q", ad.dqdd_dq().clone(), central(true, 0)),
-                ("d qdd / d qd", ad.dqdd_dqd().clone(), central(true, 1)),
-                ("d qdd / d tau", ad.dqdd_dtau().clone(), central(true, 2)),
+                ("d qdd / d q", ad.dqdd_dq().clone_owned(), central(true, 0)),
+                ("d qdd / d qd", ad.dqdd_dqd().clone_owned(), central(true, 1)),
+                ("d qdd / d tau", ad.dqdd_dtau().clone_owned(), central(true, 2)),
             ] {
                 let scale = want.amax().max(1.0);
                 let err = (&got - &want).amax();

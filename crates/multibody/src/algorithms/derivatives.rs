@@ -50,10 +50,9 @@ use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::algorithms::short_chain::short_chain_applies;
 use crate::data::Data;
 use crate::error::{Result, check_vec};
-use crate::joint::JointType;
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real, Transform};
-use nalgebra::DMatrix;
+use crate::spatial::{Force, Inertia, Motion, Real};
+use nalgebra::{DMatrix, DMatrixView, Dyn, U1};
 use wide::f64x4;
 
 /// The workspace and results of [`rnea_derivatives`]: `d tau / d q` and `d tau / d qd`, each
@@ -62,6 +61,12 @@ use wide::f64x4;
 pub struct RneaDerivatives {
     dtau_dq: DMatrix<Real>,
     dtau_dqd: DMatrix<Real>,
+    passes: Passes,
+}
+
+/// The per-body quantities of the module documentation's steps 1 and 2, which step 3 reads.
+#[derive(Clone, Debug)]
+struct Passes {
     /// Per body, world coordinates: the joint axis, velocity and acceleration.
     s: Vec<Motion>,
     v: Vec<Motion>,
@@ -85,16 +90,13 @@ pub struct RneaDerivatives {
     rows: Vec<Real>,
 }
 
-/// The components of [`RneaDerivatives::rows`]: `e` (3), `F^s` (3), `b`, `Phi` (3), `Omega` (3).
+/// The components of [`Passes::rows`]: `e` (3), `F^s` (3), `b`, `Phi` (3), `Omega` (3).
 const ROWS: usize = 13;
 
-impl RneaDerivatives {
-    /// The buffers for `model` (all that [`rnea_derivatives`] writes).
-    pub fn new(model: &Model) -> Self {
-        let (n, nb) = (model.nv(), model.nb);
-        RneaDerivatives {
-            dtau_dq: DMatrix::zeros(n, n),
-            dtau_dqd: DMatrix::zeros(n, n),
+impl Passes {
+    fn new(model: &Model) -> Self {
+        let nb = model.nb;
+        Passes {
             s: vec![Motion::ZERO; nb],
             v: vec![Motion::ZERO; nb],
             a: vec![Motion::ZERO; nb],
@@ -112,6 +114,18 @@ impl RneaDerivatives {
             rows: vec![0.0; ROWS * nb],
         }
     }
+}
+
+impl RneaDerivatives {
+    /// The buffers for `model` (all that [`rnea_derivatives`] writes).
+    pub fn new(model: &Model) -> Self {
+        let n = model.nv();
+        RneaDerivatives {
+            dtau_dq: DMatrix::zeros(n, n),
+            dtau_dqd: DMatrix::zeros(n, n),
+            passes: Passes::new(model),
+        }
+    }
 
     /// `d tau / d q` of the last [`rnea_derivatives`].
     pub fn dtau_dq(&self) -> &DMatrix<Real> {
@@ -121,6 +135,93 @@ impl RneaDerivatives {
     /// `d tau / d qd` of the last [`rnea_derivatives`].
     pub fn dtau_dqd(&self) -> &DMatrix<Real> {
         &self.dtau_dqd
+    }
+}
+
+/// Where [`entries`] writes `d tau / d q` and `d tau / d qd`: entry `(r, c)` of both (row r:
+/// `tau_r`, column c: `q_c` or `qd_c`), four rows of a column, or four columns of a row.
+trait Sink {
+    /// Zero every entry (a tree's pairs of bodies neither above the other stay so).
+    fn clear(&mut self);
+    fn put(&mut self, r: usize, c: usize, q: Real, qd: Real);
+    /// Rows `r..r + 4` of column c.
+    fn put_column4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4);
+    /// Columns `c..c + 4` of row r.
+    fn put_row4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4);
+}
+
+/// The two `n x n` matrices of [`RneaDerivatives`], column-major.
+struct Columns<'a> {
+    dq: &'a mut [Real],
+    dqd: &'a mut [Real],
+    n: usize,
+}
+
+impl Sink for Columns<'_> {
+    fn clear(&mut self) {
+        self.dq.fill(0.0);
+        self.dqd.fill(0.0);
+    }
+
+    #[inline(always)]
+    fn put(&mut self, r: usize, c: usize, q: Real, qd: Real) {
+        self.dq[c * self.n + r] = q;
+        self.dqd[c * self.n + r] = qd;
+    }
+
+    #[inline(always)]
+    fn put_column4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4) {
+        let at = c * self.n + r;
+        self.dq[at..at + 4].copy_from_slice(q.as_array());
+        self.dqd[at..at + 4].copy_from_slice(qd.as_array());
+    }
+
+    #[inline(always)]
+    fn put_row4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4) {
+        let (n, at) = (self.n, c * self.n + r);
+        let (dq, dqd) = (&mut self.dq[at..at + 3 * n + 1], &mut self.dqd[at..at + 3 * n + 1]);
+        let (q, qd) = (q.as_array(), qd.as_array());
+        (dq[0], dq[n], dq[2 * n], dq[3 * n]) = (q[0], q[1], q[2], q[3]);
+        (dqd[0], dqd[n], dqd[2 * n], dqd[3 * n]) = (qd[0], qd[1], qd[2], qd[3]);
+    }
+}
+
+/// The right-hand sides of [`aba_derivatives`]' solves, row-major: row r (from `r stride`)
+/// holds `-d tau_r / d q` in its first n entries and `-d tau_r / d qd` in the next n.
+struct Rows<'a> {
+    flat: &'a mut [Real],
+    stride: usize,
+    n: usize,
+}
+
+impl Sink for Rows<'_> {
+    fn clear(&mut self) {
+        for row in self.flat.chunks_exact_mut(self.stride) {
+            row[..2 * self.n].fill(0.0);
+        }
+    }
+
+    #[inline(always)]
+    fn put(&mut self, r: usize, c: usize, q: Real, qd: Real) {
+        let row = &mut self.flat[r * self.stride..][..2 * self.n];
+        (row[c], row[self.n + c]) = (-q, -qd);
+    }
+
+    #[inline(always)]
+    fn put_column4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4) {
+        let (s, n) = (self.stride, self.n);
+        let at = r * s + c;
+        let cut = &mut self.flat[at..at + 3 * s + n + 1];
+        let (q, qd) = ((-q).to_array(), (-qd).to_array());
+        (cut[0], cut[s], cut[2 * s], cut[3 * s]) = (q[0], q[1], q[2], q[3]);
+        (cut[n], cut[s + n], cut[2 * s + n], cut[3 * s + n]) = (qd[0], qd[1], qd[2], qd[3]);
+    }
+
+    #[inline(always)]
+    fn put_row4(&mut self, r: usize, c: usize, q: f64x4, qd: f64x4) {
+        let row = &mut self.flat[r * self.stride..][..2 * self.n];
+        row[c..c + 4].copy_from_slice((-q).as_array());
+        row[self.n + c..self.n + c + 4].copy_from_slice((-qd).as_array());
     }
 }
 
@@ -141,26 +242,29 @@ pub fn rnea_derivatives(
     check_vec("qd", qd, n)?;
     check_vec("qdd", qdd, n)?;
     f_ext.check(n)?;
-    if out.dtau_dq.nrows() != n || out.s.len() != model.nb {
+    if out.dtau_dq.nrows() != n || out.passes.s.len() != model.nb {
         return Err(crate::Error::SizeMismatch {
             what: "RneaDerivatives (made for another model)",
             expected: n,
             got: out.dtau_dq.nrows(),
         });
     }
-    derivatives_unchecked(model, data, out, Some(q), false, qd, qdd, f_ext);
+    let sink = Columns { dq: out.dtau_dq.as_mut_slice(), dqd: out.dtau_dqd.as_mut_slice(), n };
+    derivatives_unchecked(model, data, &mut out.passes, sink, Some(q), false, qd, qdd, f_ext);
     Ok(())
 }
 
-/// [`rnea_derivatives`] after its checks; with `q` `None` at the poses already in `data` (the
-/// ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed twice), and with
-/// `aba_motion` at the velocities and accelerations that the ABA's passes left there too, which
-/// is all that the joint forces in world coordinates need (no pass of inverse dynamics).
+/// [`rnea_derivatives`] after its checks, into `sink`; with `q` `None` at the poses already in
+/// `data` (the ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed
+/// twice), and with `aba_motion` at the velocities and accelerations that the ABA's passes left
+/// there too, which is all that the joint forces in world coordinates need (no pass of inverse
+/// dynamics).
 #[allow(clippy::too_many_arguments)]
 fn derivatives_unchecked(
     model: &Model,
     data: &mut Data,
-    out: &mut RneaDerivatives,
+    out: &mut Passes,
+    sink: impl Sink,
     q: Option<&[Real]>,
     aba_motion: bool,
     qd: &[Real],
@@ -181,7 +285,7 @@ fn derivatives_unchecked(
     let depth: usize = model.topology.depth[1..nb].iter().sum();
     let by_subtree = depth > 5 * n && (1..nb).all(|j| model.topology.subtree_contiguous[j]);
     world_passes(model, data, out, f_ext, by_subtree);
-    entries(model, out, by_subtree);
+    entries(model, out, sink, by_subtree);
 }
 
 /// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
@@ -196,13 +300,7 @@ fn beta(inertia: &Inertia, v: &Motion) -> Force {
 /// Steps 1 and 2 of the module documentation, from the poses, velocities and accelerations in
 /// `data` (body coordinates): the joint forces `F_i` are summed in world coordinates over each
 /// subtree, `I_k a_k + v_k x* I_k v_k` less the external force per body.
-fn world_passes(
-    model: &Model,
-    data: &Data,
-    out: &mut RneaDerivatives,
-    f_ext: ExternalForces,
-    by_subtree: bool,
-) {
+fn world_passes(model: &Model, data: &Data, out: &mut Passes, f_ext: ExternalForces, by_subtree: bool) {
     let nb = model.nb;
     let g = model.gravity;
     let base_a = Motion::new(0.0, -g[0], -g[1]);
@@ -262,19 +360,17 @@ fn world_passes(
     }
 }
 
-/// Step 3 of the module documentation: each body i with itself and its ancestors j (local
-/// slices: the stores into the matrices cannot alias the per-body vectors they read); by
-/// subtrees in vector lanes when every subtree is numbered consecutively and they are deep.
-fn entries(model: &Model, out: &mut RneaDerivatives, by_subtree: bool) {
-    let (n, nb) = (model.nv(), model.nb);
-    let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
+/// Step 3 of the module documentation into `sink`: each body i with itself and its ancestors j
+/// (local slices: the per-body vectors are read without bounds checks); by subtrees in vector
+/// lanes when every subtree is numbered consecutively and they are deep.
+fn entries(model: &Model, out: &Passes, mut sink: impl Sink, by_subtree: bool) {
+    let nb = model.nb;
     // a chain writes every entry; a tree leaves zeros where neither body is above the other
     if !model.is_chain() {
-        dq.fill(0.0);
-        dqd.fill(0.0);
+        sink.clear();
     }
     if by_subtree {
-        entries_by_subtree(model, out);
+        entries_by_subtree(model, out, sink);
         return;
     }
     let (s, psi, gamma, parent) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb], &model.parent[..nb]);
@@ -285,17 +381,14 @@ fn entries(model: &Model, out: &mut RneaDerivatives, by_subtree: bool) {
         let r = i - 1;
         // j = i: the diagonal
         let (sj, pj, gj) = (s[i], psi[i], gamma[i]);
-        dq[r * n + r] = -sj.dot(&e) - gj.dot(&f_s);
-        dqd[r * n + r] = b * sj.w - 2.0 * pj.dot(&f_s);
+        sink.put(r, r, -sj.dot(&e) - gj.dot(&f_s), b * sj.w - 2.0 * pj.dot(&f_s));
         let mut j = parent[i];
         while j != 0 {
             let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
             let c = j - 1;
             // row i, column j (i in the subtree of j), and row j, column i (j above i)
-            dq[c * n + r] = -sj.dot(&e) - gj.dot(&f_s);
-            dqd[c * n + r] = b * sj.w - 2.0 * pj.dot(&f_s);
-            dq[r * n + c] = sj.dot(&phi);
-            dqd[r * n + c] = sj.dot(&omega);
+            sink.put(r, c, -sj.dot(&e) - gj.dot(&f_s), b * sj.w - 2.0 * pj.dot(&f_s));
+            sink.put(c, r, sj.dot(&phi), sj.dot(&omega));
             j = parent[j];
         }
     }
@@ -304,9 +397,8 @@ fn entries(model: &Model, out: &mut RneaDerivatives, by_subtree: bool) {
 /// [`entries`] for a tree whose every subtree `j..end` is numbered consecutively: per body j,
 /// column j's entries of its subtree's rows (`i >= j`) and row j's entries of its proper
 /// descendants' columns, four bodies at a time in vector lanes.
-fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
-    let (n, nb) = (model.nv(), model.nb);
-    let (dq, dqd) = (out.dtau_dq.as_mut_slice(), out.dtau_dqd.as_mut_slice());
+fn entries_by_subtree(model: &Model, out: &Passes, mut sink: impl Sink) {
+    let nb = model.nb;
     let (s, psi, gamma) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb]);
     let row = |k: usize| &out.rows[k * nb..(k + 1) * nb];
     let (e, f_s, b, phi, omega) = (
@@ -327,14 +419,11 @@ fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
         let (c, end) = (j - 1, model.topology.subtree_end[j]);
         let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
         let ([sw, sx, sy], [pw, px, py], [gw, gx, gy]) = (splat3(sj), splat3(pj), splat3(gj));
-        let (col_q, col_qd) = (&mut dq[c * n..(c + 1) * n], &mut dqd[c * n..(c + 1) * n]);
         // i in the subtree of j: row i, column j
         let quads = (end - j) / 4;
         let [e0, e1, e2] = e.map(|a| fours(a, j, end, quads));
         let [f0, f1, f2] = f_s.map(|a| fours(a, j, end, quads));
         let b4 = fours(b, j, end, quads);
-        let (cq, cqd) = (&mut col_q[j - 1..end - 1], &mut col_qd[j - 1..end - 1]);
-        let (cq4, cqd4) = (&mut cq.as_chunks_mut::<4>().0[..quads], &mut cqd.as_chunks_mut::<4>().0[..quads]);
         for k in 0..quads {
             let v = f64x4::from;
             let (f0, f1, f2) = (v(f0[k]), v(f1[k]), v(f2[k]));
@@ -342,12 +431,11 @@ fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
             let q = -gy.mul_add(f2, gx.mul_add(f1, gw.mul_add(f0, se)));
             let pf = py.mul_add(f2, px.mul_add(f1, pw * f0));
             let qd = sw.mul_add(v(b4[k]), f64x4::splat(-2.0) * pf);
-            cq4[k] = q.to_array();
-            cqd4[k] = qd.to_array();
+            sink.put_column4(j - 1 + 4 * k, c, q, qd);
         }
         for i in j + 4 * quads..end {
-            col_q[i - 1] = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
-            col_qd[i - 1] = sj.w.mul_add(b[i], -2.0 * dot1(pj, &f_s, i));
+            let q = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
+            sink.put(i - 1, c, q, sj.w.mul_add(b[i], -2.0 * dot1(pj, &f_s, i)));
         }
         // j a proper ancestor of i: row j, column i
         let quads = (end - j - 1) / 4;
@@ -355,40 +443,28 @@ fn entries_by_subtree(model: &Model, out: &mut RneaDerivatives) {
         let [o0, o1, o2] = omega.map(|a| fours(a, j + 1, end, quads));
         for k in 0..quads {
             let v = f64x4::from;
-            let q = sy.mul_add(v(h2[k]), sx.mul_add(v(h1[k]), sw * v(h0[k]))).to_array();
-            let qd = sy.mul_add(v(o2[k]), sx.mul_add(v(o1[k]), sw * v(o0[k]))).to_array();
-            let at = (j + 4 * k) * n + c;
-            let (dq, dqd) = (&mut dq[at..at + 3 * n + 1], &mut dqd[at..at + 3 * n + 1]);
-            (dq[0], dq[n], dq[2 * n], dq[3 * n]) = (q[0], q[1], q[2], q[3]);
-            (dqd[0], dqd[n], dqd[2 * n], dqd[3 * n]) = (qd[0], qd[1], qd[2], qd[3]);
+            let q = sy.mul_add(v(h2[k]), sx.mul_add(v(h1[k]), sw * v(h0[k])));
+            let qd = sy.mul_add(v(o2[k]), sx.mul_add(v(o1[k]), sw * v(o0[k])));
+            sink.put_row4(c, j + 4 * k, q, qd);
         }
         for i in j + 1 + 4 * quads..end {
-            dq[(i - 1) * n + c] = dot1(sj, &phi, i);
-            dqd[(i - 1) * n + c] = dot1(sj, &omega, i);
+            sink.put(c, i - 1, dot1(sj, &phi, i), dot1(sj, &omega, i));
         }
     }
 }
 
 /// The workspace and results of [`aba_derivatives`]: `d qdd / d q`, `d qdd / d qd` and
-/// `d qdd / d tau = H^-1`, each `nv x nv`, with the inverse dynamics' derivatives they come from.
+/// `d qdd / d tau = H^-1`, each `nv x nv`.
 #[derive(Clone, Debug)]
 pub struct AbaDerivatives {
-    rnea: RneaDerivatives,
-    dqdd_dq: DMatrix<Real>,
-    dqdd_dqd: DMatrix<Real>,
-    dqdd_dtau: DMatrix<Real>,
+    passes: Passes,
+    /// `[d qdd / d q, d qdd / d qd]`, `nv x 2 nv`.
+    dqdd: DMatrix<Real>,
     qdd: Vec<Real>,
-    /// The 3n solves' right-hand sides and results, in `width` groups of four columns of
-    /// `[-d tau / d q, -d tau / d qd, I]`: group v holds, per joint variable k, the vector of
-    /// the entries k of columns 4v..4v+4 (in lanes).
+    /// The 3n solves' right-hand sides and results: per joint variable k, `width` vectors of
+    /// four lanes holding row k of `[-d tau / d q, -d tau / d qd, I]` before the solves and of
+    /// `[d qdd / d q, d qdd / d qd, H^-1]` after them, padded with zeros.
     rows: Vec<f64x4>,
-    /// A column of zeros (the source of the identity's and the padding's lanes).
-    zeros: Vec<Real>,
-    /// Per lane c of the groups: its matrix (0 `d tau / d q`, 1 `d tau / d qd`, 2 the identity,
-    /// 3 padding) and its column's offset in it (`(c mod n) n`; 0 for the last two), and per
-    /// group the sign of its lanes' entries (`-1` for the first two matrices).
-    lane: Vec<(usize, usize)>,
-    sign: Vec<f64x4>,
     /// Per body, three rows of `width` vectors: the articulated forces of the inward pass, then
     /// the accelerations of the outward pass, component by component.
     work: Vec<f64x4>,
@@ -402,47 +478,36 @@ impl AbaDerivatives {
         let n = model.nv();
         let width = (3 * n).div_ceil(4);
         AbaDerivatives {
-            rnea: RneaDerivatives::new(model),
-            dqdd_dq: DMatrix::zeros(n, n),
-            dqdd_dqd: DMatrix::zeros(n, n),
-            dqdd_dtau: DMatrix::zeros(n, n),
+            passes: Passes::new(model),
+            dqdd: DMatrix::zeros(n, 2 * n),
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
-            zeros: vec![0.0; n],
-            lane: (0..4 * width)
-                .map(|c| if c < 2 * n { (c / n, (c % n) * n) } else { ((c / n).min(3), 0) })
-                .collect(),
-            sign: (0..width)
-                .map(|v| f64x4::from([0, 1, 2, 3].map(|l| if 4 * v + l < 2 * n { -1.0 } else { 1.0 })))
-                .collect(),
             work: vec![f64x4::ZERO; 3 * model.nb * width],
             width,
         }
     }
 
     /// `d qdd / d q` of the last [`aba_derivatives`].
-    pub fn dqdd_dq(&self) -> &DMatrix<Real> {
-        &self.dqdd_dq
+    pub fn dqdd_dq(&self) -> DMatrixView<'_, Real> {
+        self.dqdd.columns(0, self.qdd.len())
     }
 
     /// `d qdd / d qd` of the last [`aba_derivatives`].
-    pub fn dqdd_dqd(&self) -> &DMatrix<Real> {
-        &self.dqdd_dqd
+    pub fn dqdd_dqd(&self) -> DMatrixView<'_, Real> {
+        self.dqdd.columns(self.qdd.len(), self.qdd.len())
     }
 
-    /// `d qdd / d tau = H^-1` of the last [`aba_derivatives`].
-    pub fn dqdd_dtau(&self) -> &DMatrix<Real> {
-        &self.dqdd_dtau
+    /// `d qdd / d tau = H^-1` of the last [`aba_derivatives`]: its rows as they were solved
+    /// (row k in joint k's row of the solves) read as columns, H^-1 being symmetric.
+    pub fn dqdd_dtau(&self) -> DMatrixView<'_, Real> {
+        let n = self.qdd.len();
+        let flat: &[Real] = bytemuck::cast_slice(&self.rows);
+        DMatrixView::from_slice_with_strides_generic(&flat[2 * n..], Dyn(n), Dyn(n), U1, Dyn(4 * self.width))
     }
 
     /// The accelerations the derivatives were taken at.
     pub fn qdd(&self) -> &[Real] {
         &self.qdd
-    }
-
-    /// The inverse dynamics' derivatives at `(q, qd, qdd)`.
-    pub fn rnea(&self) -> &RneaDerivatives {
-        &self.rnea
     }
 }
 
@@ -460,7 +525,7 @@ pub fn aba_derivatives(
 ) -> Result<()> {
     let n = model.nv();
     check_vec("tau", tau, n)?;
-    if out.qdd.len() != n {
+    if out.qdd.len() != n || out.passes.s.len() != model.nb {
         return Err(crate::Error::SizeMismatch {
             what: "AbaDerivatives (made for another model)",
             expected: n,
@@ -478,18 +543,21 @@ pub fn aba_derivatives(
         aba_articulated(model, data, q, qd, tau, f_ext)?;
     }
     out.qdd.copy_from_slice(data.qdd.as_slice());
-    if out.rnea.dtau_dq.nrows() != n || out.rnea.s.len() != model.nb {
-        return Err(crate::Error::SizeMismatch {
-            what: "AbaDerivatives (made for another model)",
-            expected: n,
-            got: out.rnea.dtau_dq.nrows(),
-        });
-    }
     check_vec("qdd", &out.qdd, n)?;
-    // at the forward dynamics' poses, and after the passes at their velocities and accelerations
-    // (the short-chain kernel leaves no accelerations: an RNEA's passes form them, leaving the
-    // rest of `data` as it was)
-    derivatives_unchecked(model, data, &mut out.rnea, None, !dense, qd, &out.qdd, f_ext);
+    // the right-hand sides `[-d tau / d q, -d tau / d qd, I]` straight into the rows, at the
+    // forward dynamics' poses, and after the passes at their velocities and accelerations (the
+    // short-chain kernel leaves no accelerations: an RNEA's passes form them, leaving the rest
+    // of `data` as it was)
+    let w = out.width;
+    let stride = 4 * w;
+    let flat: &mut [Real] = bytemuck::cast_slice_mut(&mut out.rows[..n * w]);
+    let sink = Rows { flat: &mut *flat, stride, n };
+    derivatives_unchecked(model, data, &mut out.passes, sink, None, !dense, qd, &out.qdd, f_ext);
+    for (k, row) in flat.chunks_exact_mut(stride).enumerate() {
+        let eye = &mut row[2 * n..3 * n];
+        eye.fill(0.0);
+        eye[k] = 1.0;
+    }
     if dense {
         // H at the same poses, its factor, and the 3n columns solved four at a time in lanes
         if !short_chain_crba(model, data, None) {
@@ -497,114 +565,84 @@ pub fn aba_derivatives(
         }
         data.l.copy_from(&data.h);
         ltdl_factor(model, &mut data.l)?;
-        let (dq, dqd) = (out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice());
-        let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice(), out.dqdd_dtau.as_mut_slice()];
-        let column = |c: usize| match c / n {
-            0 => &dq[c * n..(c + 1) * n],
-            1 => &dqd[(c - n) * n..(c - n + 1) * n],
-            _ => &out.zeros[..n],
-        };
         let mut b = [f64x4::ZERO; 7];
-        for c0 in (0..3 * n).step_by(4) {
-            // lane l: column c0 + l of [-d tau / d q, -d tau / d qd, I] (zero past 3n)
-            let src = [column(c0), column(c0 + 1), column(c0 + 2), column(c0 + 3)];
-            let sign = f64x4::from([0, 1, 2, 3].map(|l| if c0 + l < 2 * n { -1.0 } else { 1.0 }));
+        for v in 0..w {
             for (k, bk) in b.iter_mut().enumerate().take(n) {
-                *bk = f64x4::new(src.map(|s| s[k])) * sign;
-            }
-            let flat: &mut [Real] = bytemuck::cast_slice_mut(&mut b);
-            for c in (c0..c0 + 4).filter(|c| (2 * n..3 * n).contains(c)) {
-                flat[4 * (c - 2 * n) + c - c0] = 1.0;
+                *bk = out.rows[k * w + v];
             }
             solve_chain_lanes(data.l.as_slice(), n, &mut b);
-            for (l, c) in (c0..(c0 + 4).min(3 * n)).enumerate() {
-                let col = &mut dst[c / n][(c % n) * n..(c % n + 1) * n];
-                for (d, bk) in col.iter_mut().zip(&b) {
-                    *d = bk.as_array()[l];
+            for (k, bk) in b.iter().enumerate().take(n) {
+                out.rows[k * w + v] = *bk;
+            }
+        }
+    } else {
+        articulated_solve(model, data, &out.passes.s, w, &mut out.rows, &mut out.work);
+    }
+    // the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`, four columns
+    // and four rows at a time (each group of lanes is four consecutive columns there)
+    let rows = &out.rows[..n * w];
+    let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
+    let quads = n / 4;
+    for (v, cols) in dst.chunks_mut(4 * n).enumerate() {
+        if cols.len() < 4 * n {
+            // a last group of two columns (2n not a multiple of four)
+            for (l, col) in cols.chunks_exact_mut(n).enumerate() {
+                for (k, x) in col.iter_mut().enumerate() {
+                    *x = rows[k * w + v].as_array()[l];
                 }
             }
+            continue;
         }
-        return Ok(());
-    }
-    // the 3n solves side by side: the columns of [-d tau / d q, -d tau / d qd, I] transposed
-    // into rows, solved, and transposed back, four columns and four rows at a time
-    let w = out.width;
-    let srcs = [out.rnea.dtau_dq.as_slice(), out.rnea.dtau_dqd.as_slice(), &out.zeros[..n]];
-    let (lane, sign) = (&out.lane[..4 * w], &out.sign[..w]);
-    let rows = &mut out.rows[..n * w];
-    let quads = n / 4;
-    for v in 0..w {
-        let src = [0, 1, 2, 3].map(|l| {
-            let (m, at) = lane[4 * v + l];
-            &srcs[m.min(2)][at..at + n]
-        });
-        for k0 in (0..quads).map(|k| 4 * k) {
-            let t = f64x4::transpose(src.map(|s| f64x4::new([s[k0], s[k0 + 1], s[k0 + 2], s[k0 + 3]])));
-            let block = &mut rows[k0 * w..(k0 + 4) * w];
-            for (j, t) in t.into_iter().enumerate() {
-                block[j * w + v] = t * sign[v];
-            }
-        }
-        for k in 4 * quads..n {
-            rows[k * w + v] = f64x4::new(src.map(|s| s[k])) * sign[v];
-        }
-    }
-    let flat: &mut [Real] = bytemuck::cast_slice_mut(rows);
-    for k in 0..n {
-        // lane c % 4 of group c / 4 in row k, for the identity's column c
-        let c = 2 * n + k;
-        flat[4 * (k * w + c / 4) + c % 4] = 1.0;
-    }
-    articulated_solve(model, data, w, &mut out.rows, &mut out.work);
-    let rows = &out.rows[..n * w];
-    let dst = [out.dqdd_dq.as_mut_slice(), out.dqdd_dqd.as_mut_slice()];
-    for v in 0..(2 * n).div_ceil(4) {
-        // the lanes that hold a column of the first 2n
-        let lanes = &lane[4 * v..(4 * v + 4).min(2 * n)];
-        for k0 in (0..quads).map(|k| 4 * k) {
-            let block = &rows[k0 * w..(k0 + 4) * w];
+        let (c0, rest) = cols.split_at_mut(n);
+        let (c1, rest) = rest.split_at_mut(n);
+        let (c2, c3) = rest.split_at_mut(n);
+        let [c0, c1, c2, c3] = [c0, c1, c2, c3].map(|c| &mut c.as_chunks_mut::<4>().0[..quads]);
+        for (kq, block) in rows.chunks_exact(4 * w).take(quads).enumerate() {
             let t = f64x4::transpose([block[v], block[w + v], block[2 * w + v], block[3 * w + v]]);
-            for (&(m, col), t) in lanes.iter().zip(t) {
-                dst[m][col + k0..][..4].copy_from_slice(t.as_array());
-            }
+            (c0[kq], c1[kq], c2[kq], c3[kq]) =
+                (t[0].to_array(), t[1].to_array(), t[2].to_array(), t[3].to_array());
         }
         for k in 4 * quads..n {
-            for (&(m, col), x) in lanes.iter().zip(rows[k * w + v].as_array()) {
-                dst[m][col + k] = *x;
-            }
+            let x = rows[k * w + v].as_array();
+            (cols[k], cols[n + k], cols[2 * n + k], cols[3 * n + k]) = (x[0], x[1], x[2], x[3]);
         }
-    }
-    // H^-1 is symmetric: its row k, in joint k's row, is its column k
-    let flat: &[Real] = bytemuck::cast_slice(rows);
-    for (k, col) in out.dqdd_dtau.as_mut_slice().chunks_exact_mut(n).enumerate() {
-        col.copy_from_slice(&flat[4 * w * k + 2 * n..4 * w * k + 3 * n]);
     }
     Ok(())
 }
 
 /// `B <- H^-1 B` for the rows `b` (row k: joint variable k's entries of every right-hand side,
 /// `width` vectors of four lanes) by the ABA's inward and outward passes with no velocity,
-/// gravity or external force, on the articulated inertias (`U_i`, `1 / D_i`) and poses that the
-/// last ABA left in `data`: `u_i = b_i - S_i^T p_i`, `p_p += x_up[i]^T (p_i + U_i u_i / D_i)`;
-/// then `a' = x_up[i] a_p`, `x_i = (u_i - U_i^T a') / D_i`, `a_i = a' + S_i x_i`. O(n) per
-/// right-hand side. Each body's step runs over every right-hand side at once, so that its
-/// joint's data is loaded once and the lanes' operations are independent of each other.
+/// gravity or external force, on the articulated inertias (`U_i`, `1 / D_i`) that the last ABA
+/// left in `data`, all in world coordinates (`s_world`: the joint axes there), where a force or
+/// an acceleration passes between bodies unchanged: `u_i = b_i - S_i^T p_i`,
+/// `p_p += p_i + U_i u_i / D_i`; then `x_i = (u_i - U_i^T a_p) / D_i`, `a_i = a_p + S_i x_i`.
+/// O(n) per right-hand side. Each body's step runs over every right-hand side at once, so that
+/// its joint's data is loaded once and the lanes' operations are independent of each other.
 ///
 /// The right-hand sides are those of [`aba_derivatives`]: the last n columns, the identity's,
 /// have a zero `p_i` and `u_i` at every body numbered above the column's own (a parent's number
 /// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
 /// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
 /// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero).
-fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], work: &mut [f64x4]) {
+fn articulated_solve(
+    model: &Model,
+    data: &Data,
+    s_world: &[Motion],
+    width: usize,
+    b: &mut [f64x4],
+    work: &mut [f64x4],
+) {
     let (nb, w) = (model.nb, width);
     let n = nb - 1;
-    let (parent, joint, children) = (&model.parent[..nb], &model.joint_type[..nb], &model.children[..nb]);
-    let (x_up, u_vec, d_inv) = (&data.x_up[..nb], &data.u_vec[..nb], &data.d_inv[..nb]);
+    let (parent, children) = (&model.parent[..nb], &model.children[..nb]);
+    let (x_world, u_vec, d_inv, s_world) =
+        (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
     let (b, work) = (&mut b[..n * w], &mut work[..3 * nb * w]);
+    let lanes = |i: usize| Lanes::of(&s_world[i], &x_world[i].inv_apply_force(&u_vec[i]), d_inv[i]);
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
-        let (up, k) = (parent[i], Lanes::of(joint[i], &x_up[i], &u_vec[i], d_inv[i]));
+        let (up, k) = (parent[i], lanes(i));
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
         let (head, tail) = work.split_at_mut(3 * w * i);
@@ -615,10 +653,7 @@ fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], 
         let (px, py) = rest.split_at(w);
         let bi = &mut b[(i - 1) * w..i * w];
         if up == 0 {
-            for v in 0..dense {
-                bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
-            }
-            for v in skip..w {
+            for v in (0..dense).chain(skip..w) {
                 bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
             }
             continue;
@@ -630,71 +665,55 @@ fn articulated_solve(model: &Model, data: &Data, width: usize, b: &mut [f64x4], 
             for q in [&mut *qn, &mut *qx, &mut *qy] {
                 q[dense..skip].fill(f64x4::ZERO);
             }
-        }
-        let (p, q) = ([pn, px, py], [qn, qx, qy]);
-        match (joint[i].is_revolute(), first) {
-            (true, true) => inward::<true, true>(&k, bi, p, q, dense, skip),
-            (true, false) => inward::<true, false>(&k, bi, p, q, dense, skip),
-            (false, true) => inward::<false, true>(&k, bi, p, q, dense, skip),
-            (false, false) => inward::<false, false>(&k, bi, p, q, dense, skip),
+            inward::<true>(&k, bi, [pn, px, py], [qn, qx, qy], dense, skip);
+        } else {
+            inward::<false>(&k, bi, [pn, px, py], [qn, qx, qy], dense, skip);
         }
     }
     for i in 1..nb {
-        let (up, k) = (parent[i], Lanes::of(joint[i], &x_up[i], &u_vec[i], d_inv[i]));
+        let (up, k) = (parent[i], lanes(i));
         let (head, tail) = work.split_at_mut(3 * w * i);
         let (an, rest) = head[3 * w * up..3 * w * (up + 1)].split_at(w);
         let (ax, ay) = rest.split_at(w);
         let (on, rest) = tail[..3 * w].split_at_mut(w);
         let (ox, oy) = rest.split_at_mut(w);
-        let bi = &mut b[(i - 1) * w..i * w];
-        if joint[i].is_revolute() {
-            outward::<true>(&k, bi, [an, ax, ay], [on, ox, oy]);
-        } else {
-            outward::<false>(&k, bi, [an, ax, ay], [on, ox, oy]);
-        }
+        outward(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
     }
 }
 
-/// One body's data for [`articulated_solve`], each in all four lanes: `S`, `U`, `1 / D`, the
-/// rotation and the translation of `x_up`.
+/// One body's data for [`articulated_solve`] in world coordinates, each in all four lanes: `S`,
+/// `U`, `U / D` and `1 / D`.
 struct Lanes {
     s: [f64x4; 3],
     u: [f64x4; 3],
-    /// `U / D`.
     ud: [f64x4; 3],
     d_inv: f64x4,
-    c: f64x4,
-    sn: f64x4,
-    r: [f64x4; 2],
 }
 
 impl Lanes {
     #[inline(always)]
-    fn of(joint: JointType, x: &Transform, u: &Force, d_inv: Real) -> Self {
-        let (s, splat) = (joint.s(), f64x4::splat);
+    fn of(s: &Motion, u: &Force, d_inv: Real) -> Self {
+        let splat = f64x4::splat;
         Lanes {
             s: [splat(s.w), splat(s.vx), splat(s.vy)],
             u: [splat(u.n), splat(u.fx), splat(u.fy)],
             ud: [splat(u.n * d_inv), splat(u.fx * d_inv), splat(u.fy * d_inv)],
             d_inv: splat(d_inv),
-            c: splat(x.c),
-            sn: splat(x.s),
-            r: [splat(x.r[0]), splat(x.r[1])],
         }
     }
 
     /// `u = b - S^T p`.
     #[inline(always)]
     fn u(&self, b: f64x4, pn: f64x4, px: f64x4, py: f64x4) -> f64x4 {
-        b - self.s[2].mul_add(py, self.s[1].mul_add(px, self.s[0] * pn))
+        self.s[2].mul_neg_add(py, self.s[1].mul_neg_add(px, self.s[0].mul_neg_add(pn, b)))
     }
 }
 
 /// The inward step of [`articulated_solve`] at one body over the groups `0..dense` and
-/// `skip..`: `b <- u`, and its parent's `q <- (or +=) x_up^T (p + U u / D)`; for a revolute
-/// joint (`S = (+-1, 0, 0)`) `S^T p` is one product, and the parent's first writer assigns.
+/// `skip..`: `b <- u`, and its parent's `q <- (or +=) p + U u / D`; the parent's first writer
+/// assigns.
 #[inline(always)]
-fn inward<const REVOLUTE: bool, const FIRST: bool>(
+fn inward<const FIRST: bool>(
     k: &Lanes,
     b: &mut [f64x4],
     [pn, px, py]: [&[f64x4]; 3],
@@ -704,52 +723,35 @@ fn inward<const REVOLUTE: bool, const FIRST: bool>(
 ) {
     let w = b.len();
     let (pn, px, py, qn, qx, qy) = (&pn[..w], &px[..w], &py[..w], &mut qn[..w], &mut qx[..w], &mut qy[..w]);
-    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.u, k.r, (k.c, k.sn, k.d_inv));
+    let ([un, ux, uy], di) = (k.u, k.d_inv);
     let mut step = |v: usize| {
         let (pn, px, py) = (pn[v], px[v], py[v]);
-        let ui = if REVOLUTE { k.s[0].mul_neg_add(pn, b[v]) } else { k.u(b[v], pn, px, py) };
+        let ui = k.u(b[v], pn, px, py);
         b[v] = ui;
         let k = ui * di;
         let (f_n, fx, fy) = (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py));
-        // x_up^T f: rotated back, then the moment of the shifted force
-        let (gx, gy) = (sn.mul_neg_add(fy, c * fx), sn.mul_add(fx, c * fy));
-        let gn = rx.mul_add(gy, ry.mul_neg_add(gx, f_n));
         if FIRST {
-            (qn[v], qx[v], qy[v]) = (gn, gx, gy);
+            (qn[v], qx[v], qy[v]) = (f_n, fx, fy);
         } else {
-            (qn[v], qx[v], qy[v]) = (qn[v] + gn, qx[v] + gx, qy[v] + gy);
+            (qn[v], qx[v], qy[v]) = (qn[v] + f_n, qx[v] + fx, qy[v] + fy);
         }
     };
     (0..dense).for_each(&mut step);
     (skip..w).for_each(step);
 }
 
-/// The outward step of [`articulated_solve`] at one body: `b <- x = u / D - (U / D)^T a'` with
-/// `a' = x_up a_p`, and the body's `a = a' + S x`; for a revolute joint only the angular part
-/// takes `S x`.
+/// The outward step of [`articulated_solve`] at one body: `b <- x = u / D - (U / D)^T a_p`, and
+/// the body's `a = a_p + S x`.
 #[inline(always)]
-fn outward<const REVOLUTE: bool>(
-    k: &Lanes,
-    b: &mut [f64x4],
-    [an, ax, ay]: [&[f64x4]; 3],
-    [on, ox, oy]: [&mut [f64x4]; 3],
-) {
+fn outward(k: &Lanes, b: &mut [f64x4], [an, ax, ay]: [&[f64x4]; 3], [on, ox, oy]: [&mut [f64x4]; 3]) {
     let w = b.len();
     let (an, ax, ay, on, ox, oy) = (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
-    let ([un, ux, uy], [rx, ry], (c, sn, di)) = (k.ud, k.r, (k.c, k.sn, k.d_inv));
+    let ([un, ux, uy], [sn, sx, sy], di) = (k.ud, k.s, k.d_inv);
     for v in 0..w {
         let (an, ax, ay) = (an[v], ax[v], ay[v]);
-        // x_up a_p: the velocity of the point at the body's origin, then rotated
-        let (vx, vy) = (ry.mul_neg_add(an, ax), rx.mul_add(an, ay));
-        let (wx, wy) = (c.mul_add(vx, sn * vy), sn.mul_neg_add(vx, c * vy));
-        let xi = uy.mul_neg_add(wy, ux.mul_neg_add(wx, un.mul_neg_add(an, b[v] * di)));
+        let xi = uy.mul_neg_add(ay, ux.mul_neg_add(ax, un.mul_neg_add(an, b[v] * di)));
         b[v] = xi;
-        on[v] = k.s[0].mul_add(xi, an);
-        if REVOLUTE {
-            (ox[v], oy[v]) = (wx, wy);
-        } else {
-            (ox[v], oy[v]) = (k.s[1].mul_add(xi, wx), k.s[2].mul_add(xi, wy));
-        }
+        (on[v], ox[v], oy[v]) = (sn.mul_add(xi, an), sx.mul_add(xi, ax), sy.mul_add(xi, ay));
     }
 }
 
@@ -926,9 +928,11 @@ mod tests {
                 let mut qdd = |q: &[Real], qd: &[Real], tau: &[Real]| {
                     aba(model, &mut fd, q, qd, tau, f_ext).expect("aba").clone()
                 };
-                for (which, got) in
-                    [(0, out.dqdd_dq().clone()), (1, out.dqdd_dqd().clone()), (2, out.dqdd_dtau().clone())]
-                {
+                for (which, got) in [
+                    (0, out.dqdd_dq().clone_owned()),
+                    (1, out.dqdd_dqd().clone_owned()),
+                    (2, out.dqdd_dtau().clone_owned()),
+                ] {
                     let mut want = DMatrix::zeros(n, n);
                     for j in 0..n {
                         let mut args = [q.clone(), qd.clone(), tau.clone()];
