@@ -465,8 +465,8 @@ pub struct AbaDerivatives {
     /// four lanes holding row k of `[-d tau / d q, -d tau / d qd, I]` before the solves and of
     /// `[d qdd / d q, d qdd / d qd, H^-1]` after them, padded with zeros.
     rows: Vec<f64x4>,
-    /// Per body, three rows of `width` vectors: the articulated forces of the inward pass, then
-    /// the accelerations of the outward pass, component by component.
+    /// Per body (per [`work_slot`]), three rows of `width` vectors: the articulated forces of
+    /// the inward pass, then the accelerations of the outward pass, component by component.
     work: Vec<f64x4>,
     /// Vectors per row: the 3n columns in lanes of 4, rounded up.
     width: usize,
@@ -482,7 +482,7 @@ impl AbaDerivatives {
             dqdd: DMatrix::zeros(n, 2 * n),
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
-            work: vec![f64x4::ZERO; 3 * model.nb * width],
+            work: vec![f64x4::ZERO; 3 * if model.is_chain() { 3 } else { model.nb } * width],
             width,
         }
     }
@@ -637,28 +637,31 @@ fn articulated_solve(
     let (parent, children) = (&model.parent[..nb], &model.children[..nb]);
     let (x_world, u_vec, d_inv, s_world) =
         (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
-    let (b, work) = (&mut b[..n * w], &mut work[..3 * nb * w]);
+    let b = &mut b[..n * w];
     let lanes = |i: usize| Lanes::of(&s_world[i], &x_world[i].inv_apply_force(&u_vec[i]), d_inv[i]);
+    let slot = |i: usize| work_slot(model, i);
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
         let (up, k) = (parent[i], lanes(i));
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
-        let (head, tail) = work.split_at_mut(3 * w * i);
         if children[i].is_empty() {
-            tail[..3 * w].fill(f64x4::ZERO);
+            work[3 * w * slot(i)..][..3 * w].fill(f64x4::ZERO);
         }
-        let (pn, rest) = tail[..3 * w].split_at(w);
-        let (px, py) = rest.split_at(w);
         let bi = &mut b[(i - 1) * w..i * w];
         if up == 0 {
+            let (pn, rest) = work[3 * w * slot(i)..][..3 * w].split_at(w);
+            let (px, py) = rest.split_at(w);
             for v in (0..dense).chain(skip..w) {
                 bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
             }
             continue;
         }
-        let (qn, rest) = head[3 * w * up..3 * w * (up + 1)].split_at_mut(w);
+        let (p, q) = two_slots(work, w, slot(i), slot(up));
+        let (pn, rest) = p.split_at(w);
+        let (px, py) = rest.split_at(w);
+        let (qn, rest) = q.split_at_mut(w);
         let (qx, qy) = rest.split_at_mut(w);
         let first = children[up].iter().max() == Some(&i);
         if first {
@@ -672,12 +675,34 @@ fn articulated_solve(
     }
     for i in 1..nb {
         let (up, k) = (parent[i], lanes(i));
-        let (head, tail) = work.split_at_mut(3 * w * i);
-        let (an, rest) = head[3 * w * up..3 * w * (up + 1)].split_at(w);
+        let (a, o) = two_slots(work, w, slot(up), slot(i));
+        let (an, rest) = a.split_at(w);
         let (ax, ay) = rest.split_at(w);
-        let (on, rest) = tail[..3 * w].split_at_mut(w);
+        let (on, rest) = o.split_at_mut(w);
         let (ox, oy) = rest.split_at_mut(w);
         outward(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
+    }
+}
+
+/// Body i's slot of [`articulated_solve`]'s work rows: its own in a tree; in a chain, where a
+/// body's rows are read only by its neighbours, two alternating slots after the root's (which
+/// stays zero), so that the rows stay in the nearest cache.
+#[inline(always)]
+fn work_slot(model: &Model, i: usize) -> usize {
+    if model.is_chain() && i > 0 { 1 + i % 2 } else { i }
+}
+
+/// Slots `from` (read) and `to` (written) of the work rows, three rows of `w` each (`from !=
+/// to`).
+#[inline(always)]
+fn two_slots(work: &mut [f64x4], w: usize, from: usize, to: usize) -> (&[f64x4], &mut [f64x4]) {
+    let size = 3 * w;
+    if from < to {
+        let (head, tail) = work.split_at_mut(size * to);
+        (&head[size * from..size * (from + 1)], &mut tail[..size])
+    } else {
+        let (head, tail) = work.split_at_mut(size * from);
+        (&tail[..size], &mut head[size * to..size * (to + 1)])
     }
 }
 
