@@ -41,6 +41,8 @@ use planar_multibody::{
     Data, Force, Inertia, Motion, Poses, Real, composites_at_poses, forward_kinematics_vel,
 };
 
+mod chain;
+
 /// The natural time constant of toppling, `Tc^2 = I / (m g c_y)` (eq. 16).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum TimeConstant {
@@ -212,6 +214,8 @@ pub struct Workspace {
     vel_w: Vec<Motion>,
     s_dot_w: Vec<Motion>,
     f_dot_w: Vec<Force>,
+    /// The composite inertias `I^c` per augmented body (world coordinates about the origin).
+    i_c_w: Vec<Inertia>,
     /// Scratch of [`Workspace::inverse_dynamics`]: accelerations and subtree sums per body.
     acc_id: Vec<Motion>,
     f_id: Vec<Force>,
@@ -286,6 +290,7 @@ impl Workspace {
             vel_w: vec![Motion::ZERO; nb],
             s_dot_w: vec![Motion::ZERO; nb],
             f_dot_w: vec![Force::ZERO; nb],
+            i_c_w: vec![Inertia::ZERO; nb],
             acc_id: vec![Motion::ZERO; nb],
             f_id: vec![Force::ZERO; nb],
             tau_aug: vec![0.0; n + 1],
@@ -305,8 +310,8 @@ impl Workspace {
         &self.gains
     }
 
-    /// The augmented model's buffers after an evaluation: poses, velocities, composites (the
-    /// controller's inverse dynamics come from these and write nothing here).
+    /// The augmented model's buffers after an evaluation: poses and velocities (the controller's
+    /// inverse dynamics come from the evaluation and write nothing here).
     pub fn augmented_data(&self) -> &Data {
         &self.data
     }
@@ -321,10 +326,18 @@ impl Workspace {
     /// with `A_b = sum_(b and its ancestors) (S_k qdd_k + S_k dot qd_k)` the rate of `V_b`, and
     /// `tau_b = S_b . f_b + armature_b qdd_b`.
     pub(crate) fn inverse_dynamics(&mut self, system: &BalanceSystem) -> Force {
+        match chain::inverse_dynamics(system, self) {
+            Some(f1) => f1,
+            None => self.inverse_dynamics_general(system),
+        }
+    }
+
+    /// [`Workspace::inverse_dynamics`] by the general passes, whatever the topology.
+    pub(crate) fn inverse_dynamics_general(&mut self, system: &BalanceSystem) -> Force {
         let aug = system.augmented_model();
         let nb = aug.nb();
         let (parents, armature) = (&aug.parents()[..nb], &aug.armature()[..nb]);
-        let i_c = &self.data.i_c_world()[..nb];
+        let i_c = &self.i_c_w[..nb];
         let (qd, qdd, tau) = (&self.qd_aug[..nb - 1], &self.qdd_aug[..nb - 1], &mut self.tau_aug[..nb - 1]);
         let (s_w, f_w, vel_w) = (&self.s_w[..nb], &self.f_w[..nb], &self.vel_w[..nb]);
         let (s_dot_w, f_dot_w) = (&self.s_dot_w[..nb], &self.f_dot_w[..nb]);
@@ -383,6 +396,19 @@ pub fn plant_gains<'w>(
     q: &[Real],
     qd: &[Real],
 ) -> Result<&'w PlantGains> {
+    evaluate(system, ws, q, qd, true)
+}
+
+/// [`plant_gains`], by the short-chain kernel ([`chain`]) where it applies if `kernel`, else
+/// by the general steps whatever the topology (the tests compare the two).
+#[inline(always)]
+pub(crate) fn evaluate<'w>(
+    system: &BalanceSystem,
+    ws: &'w mut Workspace,
+    q: &[Real],
+    qd: &[Real],
+    kernel: bool,
+) -> Result<&'w PlantGains> {
     let n = system.nv();
     let na = system.n_actuated();
     if ws.q_aug.len() != n + 1 || ws.gains.y.len() != na || ws.loops.is_some() != system.has_loops() {
@@ -411,6 +437,9 @@ pub fn plant_gains<'w>(
     // step 6 and through them the controller's inverse dynamics
     let poses = forward_kinematics_vel(aug, &mut ws.data, &ws.q_aug, &ws.qd_aug)?;
     ws.poses = Some(poses);
+    if kernel && let Some(r) = chain::plant_gains(system, ws, q, qd) {
+        return r.map(|()| &ws.gains);
+    }
     let Workspace {
         data,
         rows,
@@ -434,6 +463,7 @@ pub fn plant_gains<'w>(
         vel_w,
         s_dot_w,
         f_dot_w,
+        i_c_w,
         ..
     } = ws;
     // rows 0 and 1 from the composites of the inward pass (H_bc = S_b . F_c for c in the
@@ -532,26 +562,114 @@ pub fn plant_gains<'w>(
     }
 
     // 3-4. D, E, velocity gains, Tc
-    let (h01, h11) = (gk.h01, gk.h11);
+    let per_joint = |a: usize| -> (Real, Real) {
+        match loops {
+            // P = I
+            None => (rows[(0, a + 2)], rows[(1, a + 2)]),
+            Some(lw) => {
+                let (mut h0a, mut h1a) = (0.0, 0.0);
+                for i in 0..n1 {
+                    h0a += rows[(0, i + 2)] * lw.p_mat[(i, a)];
+                    h1a += rows[(1, i + 2)] * lw.p_mat[(i, a)];
+                }
+                (h0a, h1a)
+            }
+        }
+    };
+    balance_gains(gk, na, g, tol, per_joint)?;
+    let (h01, h11, d) = (gk.h01, gk.h11, gk.d);
+
+    // 6. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
+    // the buffers cut to the bodies once: no bounds check per entry in the loops below
+    let nb = aug.nb();
+    let (inertias, parents) = (&aug.inertias()[..nb], &aug.parents()[..nb]);
+    let (x_world, v_body, i_c) = (&data.x_world()[..nb], &data.v()[..nb], &data.i_c_world()[..nb]);
+    let (dh, di, s_w) = (&mut dh[..nb], &mut di[..nb], &s_w[..nb]);
+    let (vel_w, s_dot_w, f_dot_w) = (&mut vel_w[..nb], &mut s_dot_w[..nb], &mut f_dot_w[..nb]);
+    let (hdot0, hdot1, i_c_w) = (&mut hdot0[..nb - 1], &mut hdot1[..nb - 1], &mut i_c_w[..nb]);
+    for k in 1..nb {
+        let inertia = &inertias[k];
+        if inertia.m > 0.0 {
+            let c_local = inertia.com();
+            let x = &x_world[k];
+            let c_w = x.inv_apply_point(c_local);
+            // the centre of mass's world velocity (`body_point_velocity`)
+            let v = v_body[k];
+            let cd_w = x.inv_rotate([v.vx - v.w * c_local[1], v.vy + v.w * c_local[0]]);
+            dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
+            di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
+        } else {
+            dh[k] = [0.0; 2];
+            di[k] = 0.0;
+        }
+    }
+    for k in (2..nb).rev() {
+        let p = parents[k];
+        let (dhk, dik) = (dh[k], di[k]);
+        dh[p][0] += dhk[0];
+        dh[p][1] += dhk[1];
+        di[p] += dik;
+    }
+    let s0 = s_w[1];
+    let s1 = s_w[2];
+    for b in 1..nb {
+        let s = s_w[b];
+        let v_w = x_world[b].inv_apply_motion(&v_body[b]);
+        let s_dot = v_w.cross_motion(&s);
+        let ic_w = i_c[b];
+        i_c_w[b] = ic_w;
+        let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
+        let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
+        vel_w[b] = v_w;
+        s_dot_w[b] = s_dot;
+        f_dot_w[b] = f_dot;
+        hdot0[b - 1] = s0.dot(&f_dot);
+        hdot1[b - 1] = s1.dot(&f_dot);
+    }
+    let h01_dot = hdot0[1];
+    let h11_dot = hdot1[1];
+    let mut h02_dot = 0.0;
+    let mut h12_dot = 0.0;
+    if fast {
+        h02_dot = hdot0[2];
+        h12_dot = hdot1[2];
+    } else {
+        for i in 0..n1 {
+            h02_dot += hdot0[i + 2] * mm[(i, 0)];
+            h12_dot += hdot1[i + 2] * mm[(i, 0)];
+        }
+    }
+    if let Some(lw) = loops {
+        // the loop projection changes along the motion too: H0 (dP/dt) G e_1
+        for i in 0..n1 {
+            h02_dot += rows[(0, i + 2)] * lw.dm0[i];
+            h12_dot += rows[(1, i + 2)] * lw.dm0[i];
+        }
+    }
+    let d_dot = h12_dot * h01 + gk.h12 * h01_dot - h11_dot * gk.h02 - h11 * h02_dot;
+    gk.y1_dot = (h01_dot * d - h01 * d_dot) / (d * d);
+    Ok(gk)
+}
+
+/// Steps 3 and 4 of the module's listing from the rows in y coordinates (`h01`, `h11`, `h02`,
+/// `h12`, `h03`, `h13`), the mass, the centre of mass and `yd` in `gk`; `per_joint(a)` gives
+/// `(H0a, H1a)` of actuated joint `a`. Errors when D is near zero, with Y1, Y2, Y3 and dY1/dt
+/// left at zero.
+#[inline(always)]
+fn balance_gains(
+    gk: &mut PlantGains,
+    na: usize,
+    g: Real,
+    tol: &Tolerances,
+    per_joint: impl Fn(usize) -> (Real, Real),
+) -> Result<()> {
+    let (h01, h11, m) = (gk.h01, gk.h11, gk.mass);
     gk.d = gk.h12 * h01 - h11 * gk.h02;
     for k in 0..na.saturating_sub(1) {
         gk.e[k] = gk.h13[k] * h01 - h11 * gk.h03[k];
     }
     for a in 0..na {
-        let (mut h0a, mut h1a) = (0.0, 0.0);
-        match loops {
-            None => {
-                // P = I
-                h0a = rows[(0, a + 2)];
-                h1a = rows[(1, a + 2)];
-            }
-            Some(lw) => {
-                for i in 0..n1 {
-                    h0a += rows[(0, i + 2)] * lw.p_mat[(i, a)];
-                    h1a += rows[(1, i + 2)] * lw.p_mat[(i, a)];
-                }
-            }
-        }
+        let (h0a, h1a) = per_joint(a);
         let da = h1a * h01 - h11 * h0a;
         gk.gv_joints[a] = -da / (m * h11);
     }
@@ -584,76 +702,7 @@ pub fn plant_gains<'w>(
         s += gk.y3[k] * gk.yd[k + 1];
     }
     gk.y3_y3dot = s;
-
-    // 6. dY1/dt: derivatives of the world-frame inertias, summed over subtrees
-    // the buffers cut to the bodies once: no bounds check per entry in the loops below
-    let nb = aug.nb();
-    let (inertias, parents) = (&aug.inertias()[..nb], &aug.parents()[..nb]);
-    let (x_world, v_body, i_c) = (&data.x_world()[..nb], &data.v()[..nb], &data.i_c_world()[..nb]);
-    let (dh, di, s_w) = (&mut dh[..nb], &mut di[..nb], &s_w[..nb]);
-    let (vel_w, s_dot_w, f_dot_w) = (&mut vel_w[..nb], &mut s_dot_w[..nb], &mut f_dot_w[..nb]);
-    let (hdot0, hdot1) = (&mut hdot0[..nb - 1], &mut hdot1[..nb - 1]);
-    for k in 1..nb {
-        let inertia = &inertias[k];
-        if inertia.m > 0.0 {
-            let c_local = inertia.com();
-            let x = &x_world[k];
-            let c_w = x.inv_apply_point(c_local);
-            // the centre of mass's world velocity (`body_point_velocity`)
-            let v = v_body[k];
-            let cd_w = x.inv_rotate([v.vx - v.w * c_local[1], v.vy + v.w * c_local[0]]);
-            dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
-            di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
-        } else {
-            dh[k] = [0.0; 2];
-            di[k] = 0.0;
-        }
-    }
-    for k in (2..nb).rev() {
-        let p = parents[k];
-        let (dhk, dik) = (dh[k], di[k]);
-        dh[p][0] += dhk[0];
-        dh[p][1] += dhk[1];
-        di[p] += dik;
-    }
-    let s0 = s_w[1];
-    let s1 = s_w[2];
-    for b in 1..nb {
-        let s = s_w[b];
-        let v_w = x_world[b].inv_apply_motion(&v_body[b]);
-        let s_dot = v_w.cross_motion(&s);
-        let ic_w = i_c[b];
-        let ic_dot = Inertia { m: 0.0, h: dh[b], i_o: di[b] };
-        let f_dot = ic_dot.mul_motion(&s) + ic_w.mul_motion(&s_dot);
-        vel_w[b] = v_w;
-        s_dot_w[b] = s_dot;
-        f_dot_w[b] = f_dot;
-        hdot0[b - 1] = s0.dot(&f_dot);
-        hdot1[b - 1] = s1.dot(&f_dot);
-    }
-    let h01_dot = hdot0[1];
-    let h11_dot = hdot1[1];
-    let mut h02_dot = 0.0;
-    let mut h12_dot = 0.0;
-    if fast {
-        h02_dot = hdot0[2];
-        h12_dot = hdot1[2];
-    } else {
-        for i in 0..n1 {
-            h02_dot += hdot0[i + 2] * mm[(i, 0)];
-            h12_dot += hdot1[i + 2] * mm[(i, 0)];
-        }
-    }
-    if let Some(lw) = loops {
-        // the loop projection changes along the motion too: H0 (dP/dt) G e_1
-        for i in 0..n1 {
-            h02_dot += rows[(0, i + 2)] * lw.dm0[i];
-            h12_dot += rows[(1, i + 2)] * lw.dm0[i];
-        }
-    }
-    let d_dot = h12_dot * h01 + gk.h12 * h01_dot - h11_dot * gk.h02 - h11 * h02_dot;
-    gk.y1_dot = (h01_dot * d - h01 * d_dot) / (d * d);
-    Ok(gk)
+    Ok(())
 }
 
 /// The response of the augmented model to y2's acceleration alone, `e = [0, 0, M e_1]`, by the
