@@ -281,6 +281,73 @@ pub fn nearest_to_ground(
     best
 }
 
+/// [`nearest_to_ground`] for repeated queries on one geometry (a run's fall check at every
+/// sample): the shapes on the skipped bodies left out, and the closed forms of
+/// [`LinkShape::height_above`] prepared once, a capsule's end points and a disc's centre in
+/// body coordinates (the same numbers that `height_above` forms at each call), so that a
+/// query is two or three multiply-adds per point and no shape look-up.
+#[derive(Clone, Debug, Default)]
+pub struct GroundQuery {
+    /// Per shape taken: its index in the geometry, its body and its lowest point's form.
+    shapes: Vec<(usize, usize, Lowest)>,
+}
+
+/// The lowest point of a shape, in the form that [`GroundQuery`] evaluates.
+#[derive(Clone, Debug)]
+enum Lowest {
+    /// A capsule: the end points of its segment in body coordinates, and its radius.
+    Segment([Real; 2], [Real; 2], Real),
+    /// A disc: its centre in body coordinates, and its radius.
+    Disc([Real; 2], Real),
+    /// Any other shape, by its bounding box.
+    Other(LinkShape),
+}
+
+impl GroundQuery {
+    /// The query over the shapes of `geometry` not on the bodies `skip`.
+    pub fn new(geometry: &RobotGeometry, skip: &[usize]) -> Self {
+        let shapes = geometry
+            .shapes
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| !skip.contains(&s.body))
+            .map(|(k, s)| {
+                let in_body = |p: [Real; 2]| s.shape_x_body.inv_apply_point(p);
+                let lowest = if let Some(c) = s.shape.as_capsule() {
+                    let (a, b) = (c.segment.a, c.segment.b);
+                    Lowest::Segment(in_body([a.x, a.y]), in_body([b.x, b.y]), c.radius)
+                } else if let Some(b) = s.shape.as_ball() {
+                    Lowest::Disc(s.shape_x_body.r, b.radius)
+                } else {
+                    Lowest::Other(s.clone())
+                };
+                (k, s.body, lowest)
+            })
+            .collect();
+        GroundQuery { shapes }
+    }
+
+    /// What [`nearest_to_ground`] gives for the geometry and the skipped bodies of
+    /// [`GroundQuery::new`], the same numbers: `(shape index, signed distance)`, `None` when no
+    /// shape is left. `data` must hold the body poses. Allocates nothing.
+    pub fn nearest(&self, data: &Data, ground: &Ground) -> Option<(usize, Real)> {
+        let mut best: Option<(usize, Real)> = None;
+        for (k, body, lowest) in &self.shapes {
+            let x = &data.x_world[*body];
+            let world_y = |p: [Real; 2]| x.inv_apply_point(p)[1];
+            let d = match lowest {
+                Lowest::Segment(a, b, r) => world_y(*a).min(world_y(*b)) - r - ground.height,
+                Lowest::Disc(c, r) => world_y(*c) - r - ground.height,
+                Lowest::Other(s) => s.height_above(data, ground),
+            };
+            if best.is_none_or(|(_, b)| d < b) {
+                best = Some((*k, d));
+            }
+        }
+        best
+    }
+}
+
 /// Mass properties of uniform planar shapes given in one frame (`(pose, shape)` pairs), with
 /// areal density `density` (kg/m^2).
 pub fn mass_from_shapes(shapes: &[(Transform, SharedShape)], density: Real) -> Inertia {
@@ -562,6 +629,58 @@ pub fn mesh_vertices(path: &Path, bytes: &[u8]) -> Result<Vec<[Real; 3]>, String
 mod tests {
     use super::*;
     use parry2d_f64::shape::Cuboid;
+
+    /// The prepared query gives what `nearest_to_ground` gives, bit for bit: skeletons with and
+    /// without a radius, a geometry with offset and rotated capsules, a disc and a rectangle,
+    /// with and without skipped bodies, at many poses.
+    #[test]
+    fn ground_query_matches_nearest_to_ground() {
+        use crate::{forward_kinematics, models};
+        let pendulum = models::triple_pendulum();
+        let mut mixed = skeleton(&pendulum, 0.02);
+        let placed = |body: usize, x: Transform, shape: SharedShape, kind: ShapeKind| LinkShape {
+            link: format!("extra{body}"),
+            body,
+            shape_x_body: x,
+            shape,
+            kind,
+            source: "collision",
+        };
+        mixed.shapes.extend([
+            placed(
+                2,
+                Transform::new(0.4, [0.05, 0.1]),
+                SharedShape::new(Capsule::new(Vector::new(-0.1, 0.0), Vector::new(0.1, 0.05), 0.03)),
+                ShapeKind::Capsule,
+            ),
+            placed(3, Transform::new(-0.7, [0.0, 0.2]), SharedShape::new(Ball::new(0.04)), ShapeKind::Disc),
+            placed(
+                1,
+                Transform::new(0.3, [0.02, 0.15]),
+                SharedShape::new(Cuboid::new(Vector::new(0.05, 0.02))),
+                ShapeKind::Rectangle,
+            ),
+        ]);
+        let geometries = [skeleton(&pendulum, 0.0), skeleton(&pendulum, 0.03), mixed];
+        let ground = Ground { height: -0.02 };
+        let mut data = Data::new(&pendulum);
+        for geometry in &geometries {
+            for skip in [&[][..], &[1][..], &[1, 2, 3][..]] {
+                let query = GroundQuery::new(geometry, skip);
+                for k in 0..20 {
+                    let q: Vec<Real> = (0..3).map(|j| 2.5 * ((1 + j + 3 * k) as Real * 0.9).sin()).collect();
+                    forward_kinematics(&pendulum, &mut data, &q).unwrap();
+                    let want = nearest_to_ground(geometry, &data, &ground, skip);
+                    let got = query.nearest(&data, &ground);
+                    assert_eq!(
+                        want.map(|(i, d)| (i, d.to_bits())),
+                        got.map(|(i, d)| (i, d.to_bits())),
+                        "skip {skip:?}, pose {k}"
+                    );
+                }
+            }
+        }
+    }
 
     /// The closed forms of `height_above` (capsules, discs) against parry's bounding boxes, to
     /// 1e-14: a URDF biped's contact shapes (rectangles, capsules and discs on offset, rotated

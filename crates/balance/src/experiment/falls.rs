@@ -5,8 +5,9 @@
 //! and the poses of the state:
 //!
 //! 1. a link in the ground: the lowest point of every link shape but the stance link's against
-//!    the ground half-space `y <= y_support` ([`geometry::nearest_to_ground`]; a capsule's or a
-//!    disc's in closed form); a shape deeper than the tolerance is a fall (checked first: the
+//!    the ground half-space `y <= y_support` ([`geometry::nearest_to_ground`], prepared once as a
+//!    [`geometry::GroundQuery`]; a capsule's or a disc's in closed form); a shape deeper than
+//!    the tolerance is a fall (checked first: the
 //!    lift-off or slip it causes is its consequence);
 //! 2. the foot lifts: `f_y < 0` (or not a number);
 //! 3. the foot slips: `|f_x| / f_y` beyond the friction coefficient, when one is given.
@@ -112,6 +113,8 @@ pub struct Fall {
 #[derive(Clone, Debug)]
 pub(crate) struct GroundCheck {
     shapes: RobotGeometry,
+    /// The query over the shapes but the stance link's, prepared once.
+    query: geometry::GroundQuery,
     support_y: Real,
 }
 
@@ -123,14 +126,15 @@ impl GroundCheck {
             Some(g) => g.for_contact(model, 0.0),
             None => geometry::skeleton(model, 0.0),
         };
-        GroundCheck { shapes, support_y }
+        let query = geometry::GroundQuery::new(&shapes, &[1]);
+        GroundCheck { shapes, query, support_y }
     }
 
     /// The link shape deepest below the support's height, as a fall when it is deeper than
     /// `tolerance` (`data` holds the poses of the state).
     fn contact(&self, data: &Data, tolerance: Real) -> Option<FallKind> {
         let ground = Ground { height: self.support_y };
-        let (k, d) = geometry::nearest_to_ground(&self.shapes, data, &ground, &[1])?;
+        let (k, d) = self.query.nearest(data, &ground)?;
         (d < -tolerance)
             .then(|| FallKind::GroundContact { body: self.shapes.shapes[k].link.clone(), height: d })
     }
