@@ -542,8 +542,8 @@ impl Controller {
         self.ws.gains()
     }
 
-    /// The plant model's buffers (after a step: the gains, and the poses and velocities of the
-    /// augmented model in [`Workspace::augmented_data`]).
+    /// The plant model's buffers (after a step: the gains, and the poses of the augmented model
+    /// in [`Workspace::augmented_data`]).
     pub fn workspace(&self) -> &Workspace {
         &self.ws
     }

@@ -38,7 +38,8 @@ use nalgebra::DMatrix;
 use planar_multibody::check::vector as check_vec;
 use planar_multibody::loops::{LoopData, projection};
 use planar_multibody::{
-    Data, Force, Inertia, Motion, Poses, Real, composites_at_poses, forward_kinematics_vel,
+    Data, Force, Inertia, Motion, Poses, Real, composites_at_poses, forward_kinematics,
+    forward_kinematics_vel,
 };
 
 mod chain;
@@ -310,8 +311,9 @@ impl Workspace {
         &self.gains
     }
 
-    /// The augmented model's buffers after an evaluation: poses and velocities (the controller's
-    /// inverse dynamics come from the evaluation and write nothing here).
+    /// The augmented model's buffers after an evaluation: the poses, and the body velocities
+    /// unless the short-chain kernel evaluated it (it forms them in world coordinates; the
+    /// controller's inverse dynamics come from the evaluation and write nothing here).
     pub fn augmented_data(&self) -> &Data {
         &self.data
     }
@@ -433,13 +435,17 @@ pub(crate) fn evaluate<'w>(
     ws.q_aug[1] *= sign;
     ws.qd_aug[1] *= sign;
     let aug = system.augmented_model();
+    // the short-chain kernel forms the velocities itself, from the poses
+    if kernel && chain::takes(system) {
+        ws.poses = Some(forward_kinematics(aug, &mut ws.data, &ws.q_aug)?);
+        if let Some(r) = chain::plant_gains(system, ws, q, qd) {
+            return r.map(|()| &ws.gains);
+        }
+    }
     // the poses and velocities of forward_kinematics_vel serve the composites, the rates of
     // step 6 and through them the controller's inverse dynamics
     let poses = forward_kinematics_vel(aug, &mut ws.data, &ws.q_aug, &ws.qd_aug)?;
     ws.poses = Some(poses);
-    if kernel && let Some(r) = chain::plant_gains(system, ws, q, qd) {
-        return r.map(|()| &ws.gains);
-    }
     let Workspace {
         data,
         rows,

@@ -3,10 +3,12 @@
 //! arrays: the steps of [`super`] with the parent of body `b` known to be `b - 1`, so that the
 //! composites, the rows, the response to y2 and the rates go from body to body in registers,
 //! unrolled, with no parent look-up and one bounds check per buffer instead of one per entry.
+//! The velocities come from the poses alone, in world coordinates, `V_i = V_(i-1) + S^w_i qd_i`,
+//! instead of a kinematics pass in body coordinates and a transform per body.
 //!
-//! Every sum is taken in the order of the general steps (a subtree's sum starts from zero and
-//! adds the child's, as the general passes add into a zeroed buffer), so both give the same
-//! numbers; the tests check them against each other.
+//! Every other sum is taken in the order of the general steps (a subtree's sum starts from zero
+//! and adds the child's, as the general passes add into a zeroed buffer), so both agree to
+//! rounding; the tests check them against each other.
 //!
 //! Cost: O(n) as the general steps, plus O(n_a^2) for the mapping.
 
@@ -42,9 +44,14 @@ fn length(system: &BalanceSystem) -> Option<usize> {
     (!system.has_loops() && aug.is_chain() && (3..=SHORT).contains(&b)).then_some(b)
 }
 
-/// Steps 1-6 of [`super`] after the poses and velocities (which `ws.data` holds at the state
-/// `(q, qd)`, `ws.qd_aug` the augmented rates); `None` (nothing written) when the kernel does
-/// not apply.
+/// Whether the kernels take `system`.
+#[inline]
+pub(super) fn takes(system: &BalanceSystem) -> bool {
+    length(system).is_some()
+}
+
+/// Steps 1-6 of [`super`] after the poses (which `ws.data` holds at the state `(q, qd)`,
+/// `ws.qd_aug` the augmented rates); `None` (nothing written) when the kernel does not apply.
 #[inline]
 pub(super) fn plant_gains(
     system: &BalanceSystem,
@@ -91,7 +98,6 @@ fn gains<const B: usize>(
         ..
     } = ws;
     let x_world: &[Transform; B] = data.x_world().get(1..)?.first_chunk()?;
-    let v_body: &[Motion; B] = data.v().get(1..)?.first_chunk()?;
     let inertia: &[Inertia; B] = aug.inertias().get(1..)?.first_chunk()?;
     let joint: &[JointType; B] = aug.joint_types().get(1..)?.first_chunk()?;
     let arm: &[Real; B] = aug.armature().get(1..)?.first_chunk()?;
@@ -186,16 +192,21 @@ fn gains<const B: usize>(
     }
     let (h01, h11, d) = (gk.h01, gk.h11, gk.d);
 
-    // 6. dY1/dt: the rates of the world-frame inertias, summed over subtrees
+    // 6. dY1/dt: the rates of the world-frame inertias, summed over subtrees, from the world
+    // velocities and the centres of mass's
+    let mut vel = [Motion::ZERO; B];
+    let mut v_w = Motion::ZERO;
+    for i in 0..B {
+        v_w += s[i] * qd_aug[i];
+        vel[i] = v_w;
+    }
     let (mut dh, mut di) = ([[0.0; 2]; B], [0.0; B]);
     for k in 0..B {
         let inertia = &inertia[k];
         if inertia.m > 0.0 {
-            let c_local = inertia.com();
-            let x = &x_world[k];
-            let c_w = x.inv_apply_point(c_local);
-            let v = v_body[k];
-            let cd_w = x.inv_rotate([v.vx - v.w * c_local[1], v.vy + v.w * c_local[0]]);
+            let c_w = x_world[k].inv_apply_point(inertia.com());
+            let v = vel[k];
+            let cd_w = [v.vx - v.w * c_w[1], v.vy + v.w * c_w[0]];
             dh[k] = [inertia.m * cd_w[0], inertia.m * cd_w[1]];
             di[k] = 2.0 * inertia.m * (c_w[0] * cd_w[0] + c_w[1] * cd_w[1]);
         }
@@ -207,14 +218,12 @@ fn gains<const B: usize>(
         di[k - 1] += dik;
     }
     let (s0, s1) = (s[0], s[1]);
-    let (mut vel, mut s_dot, mut f_dot) = ([Motion::ZERO; B], [Motion::ZERO; B], [Force::ZERO; B]);
+    let (mut s_dot, mut f_dot) = ([Motion::ZERO; B], [Force::ZERO; B]);
     let (mut hd0, mut hd1) = ([0.0; B], [0.0; B]);
     for i in 0..B {
-        let v_w = x_world[i].inv_apply_motion(&v_body[i]);
-        let sd = v_w.cross_motion(&s[i]);
+        let sd = vel[i].cross_motion(&s[i]);
         let ic_dot = Inertia { m: 0.0, h: dh[i], i_o: di[i] };
         let fd = ic_dot.mul_motion(&s[i]) + ic[i].mul_motion(&sd);
-        vel[i] = v_w;
         s_dot[i] = sd;
         f_dot[i] = fd;
         hd0[i] = s0.dot(&fd);
