@@ -257,6 +257,8 @@ fn poly_eval(c: &[Real], x: Real) -> CommandSample {
 pub struct Command {
     initial: Real,
     segments: Vec<Segment>,
+    /// Each segment's [`Segment::end_value`], formed once (a sine's is a sine).
+    end_values: Vec<Real>,
 }
 
 impl Default for Command {
@@ -268,7 +270,7 @@ impl Default for Command {
 impl Command {
     /// A constant command.
     pub fn hold(value: Real) -> Self {
-        Command { initial: value, segments: Vec::new() }
+        Command { initial: value, segments: Vec::new(), end_values: Vec::new() }
     }
 
     /// A command from its initial value and segments (ordered, non-overlapping; adjacent
@@ -285,7 +287,8 @@ impl Command {
             }
             previous_end = s.end;
         }
-        Ok(Command { initial, segments })
+        let end_values = segments.iter().map(Segment::end_value).collect();
+        Ok(Command { initial, segments, end_values })
     }
 
     /// Appends a segment (builder style).
@@ -319,7 +322,7 @@ impl Command {
                 if t < s.end || (t == s.end && s.start == s.end) {
                     s.eval(t)
                 } else {
-                    CommandSample::hold(s.end_value())
+                    CommandSample::hold(self.end_values[k])
                 }
             }
         }
