@@ -26,6 +26,8 @@
 //! workspace, q, qd)`, which writes into a [`Workspace`] (the buffers of one evaluation: the
 //! augmented model's `Data`, the rows, their derivatives, the loop projection at the state) and
 //! returns a borrow of the result, as the multibody algorithms do with `(&Model, &mut Data)`.
+//! A tree whose augmented model is a short chain takes steps 1-6 on fixed-size arrays
+//! (the `chain` module), and so does the controller's inverse dynamics.
 //!
 //! Cost: O(n) for the model quantities (no full H is formed), plus O(n_a^2) for the mapping.
 //! Nothing is allocated after [`Workspace::new`] (for loops, the projection's own buffers are
