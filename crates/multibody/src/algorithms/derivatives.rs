@@ -75,7 +75,8 @@ struct Passes {
     i_c: Vec<Inertia>,
     beta_c: Vec<Force>,
     f_ext_c: Vec<Force>,
-    /// Per body: `F^s`, `b`, `e`, `Phi`, `Omega`, `psi`, `gamma` of the module documentation.
+    /// Per body: `F^s`, `b`, `e`, `Phi`, `Omega` (for the ancestor walk), `psi`, `gamma` of the
+    /// module documentation.
     f_s: Vec<Force>,
     b: Vec<Real>,
     e: Vec<Force>,
@@ -85,7 +86,7 @@ struct Passes {
     gamma: Vec<Motion>,
     /// Per body, world coordinates: the joint force `F_i` (summed over the subtree).
     f_joint: Vec<Force>,
-    /// `e`, `F^s`, `b`, `Phi` and `Omega` again, by component (`ROWS` rows of `nb`, in that
+    /// `e`, `F^s`, `b`, `Phi` and `Omega` by component instead (`ROWS` rows of `nb`, in that
     /// order), for the entries' vector loops over a subtree's bodies.
     rows: Vec<Real>,
 }
@@ -341,15 +342,17 @@ fn world_passes(model: &Model, data: &Data, out: &mut Passes, f_ext: ExternalFor
         let (f_s, b, e) = (ic.mul_motion(&s), s.dot(&bc), s.cross_force(&fe));
         let phi = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
         let omega = bc * s.w - ic.mul_motion(&psi) * 2.0;
-        (f_s_all[i], b_all[i], e_all[i], phi_all[i], omega_all[i]) = (f_s, b, e, phi, omega);
         (psi_all[i], gamma_all[i]) = (psi, gamma);
+        // per body for the ancestor walk, or by component for the subtree loops
         if by_subtree {
             let comps = [
                 e.n, e.fx, e.fy, f_s.n, f_s.fx, f_s.fy, b, phi.n, phi.fx, phi.fy, omega.n, omega.fx, omega.fy,
             ];
-            for (row, v) in rows.chunks_exact_mut(nb).zip(comps) {
-                row[i] = v;
+            for (k, v) in comps.into_iter().enumerate() {
+                rows[k * nb + i] = v;
             }
+        } else {
+            (f_s_all[i], b_all[i], e_all[i], phi_all[i], omega_all[i]) = (f_s, b, e, phi, omega);
         }
         if p != 0 {
             i_c[p] += ic;
