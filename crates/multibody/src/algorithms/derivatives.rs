@@ -251,15 +251,15 @@ pub fn rnea_derivatives(
         });
     }
     let sink = Columns { dq: out.dtau_dq.as_mut_slice(), dqd: out.dtau_dqd.as_mut_slice(), n };
-    derivatives_unchecked(model, data, &mut out.passes, sink, Some(q), false, qd, qdd, f_ext);
+    derivatives_unchecked(model, data, &mut out.passes, sink, Some(q), true, qd, qdd, f_ext);
     Ok(())
 }
 
 /// [`rnea_derivatives`] after its checks, into `sink`; with `q` `None` at the poses already in
 /// `data` (the ABA's, in [`aba_derivatives`]: its sines, cosines and poses are not formed
-/// twice), and with `aba_motion` at the velocities and accelerations that the ABA's passes left
-/// there too, which is all that the joint forces in world coordinates need (no pass of inverse
-/// dynamics).
+/// twice, and no pass of inverse dynamics runs), and with `body_motion` at the velocities and
+/// accelerations that the ABA's passes left there too; with `q` after the RNEA's passes (which
+/// leave its tau, poses, velocities and accelerations in `data`).
 #[allow(clippy::too_many_arguments)]
 fn derivatives_unchecked(
     model: &Model,
@@ -267,14 +267,12 @@ fn derivatives_unchecked(
     out: &mut Passes,
     sink: impl Sink,
     q: Option<&[Real]>,
-    aba_motion: bool,
+    body_motion: bool,
     qd: &[Real],
     qdd: &[Real],
     f_ext: ExternalForces,
 ) {
-    // the velocities and accelerations at qdd: the RNEA's (which leaves its tau in `data`), or
-    // the ABA's passes' that are already there
-    if !aba_motion {
+    if q.is_some() {
         let mut tau = std::mem::take(&mut data.tau);
         rnea_passes(model, data, q, Some(qd), Some(qdd), f_ext, true, tau.as_mut_slice());
         data.tau = tau;
@@ -285,7 +283,7 @@ fn derivatives_unchecked(
     let (n, nb) = (model.nv(), model.nb);
     let depth: usize = model.topology.depth[1..nb].iter().sum();
     let by_subtree = depth > 5 * n && (1..nb).all(|j| model.topology.subtree_contiguous[j]);
-    world_passes(model, data, out, f_ext, by_subtree);
+    world_passes(model, data, out, (body_motion, qd, qdd), f_ext, by_subtree);
     entries(model, out, sink, by_subtree);
 }
 
@@ -298,25 +296,41 @@ fn beta(inertia: &Inertia, v: &Motion) -> Force {
     Force::new(2.0 * (c[0] * v.vx + c[1] * v.vy), -2.0 * p.fy, 2.0 * p.fx)
 }
 
-/// Steps 1 and 2 of the module documentation, from the poses, velocities and accelerations in
-/// `data` (body coordinates): the joint forces `F_i` are summed in world coordinates over each
+/// Steps 1 and 2 of the module documentation, from the poses in `data`: the world velocities
+/// and accelerations (with `body_motion` those in `data`, turned; otherwise outward from the
+/// rates `qd`, `qdd`: `v_i = v_p + S_i qd_i`, `a_i = a_p + S_i qdd_i + v_p x S_i qd_i`, gravity
+/// as the base's acceleration), and the joint forces `F_i` summed in world coordinates over each
 /// subtree, `I_k a_k + v_k x* I_k v_k` less the external force per body.
-fn world_passes(model: &Model, data: &Data, out: &mut Passes, f_ext: ExternalForces, by_subtree: bool) {
-    let nb = model.nb;
+fn world_passes(
+    model: &Model,
+    data: &Data,
+    out: &mut Passes,
+    (body_motion, qd, qdd): (bool, &[Real], &[Real]),
+    f_ext: ExternalForces,
+    by_subtree: bool,
+) {
+    let (n, nb) = (model.nv(), model.nb);
     let g = model.gravity;
     let base_a = Motion::new(0.0, -g[0], -g[1]);
     // local slices cut to the loops' length: no bounds checks, and the stores cannot alias them
-    let (x_world, v_body, a_body) = (&data.x_world[..nb], &data.v[..nb], &data.a[..nb]);
+    let (x_world, qd, qdd) = (&data.x_world[..nb], &qd[..n], &qdd[..n]);
+    let (v_body, a_body) = (&data.v[..nb], &data.a[..nb]);
     let (parent, joint, inertia) = (&model.parent[..nb], &model.joint_type[..nb], &model.inertia[..nb]);
     let (s_all, v_all, a_all) = (&mut out.s[..nb], &mut out.v[..nb], &mut out.a[..nb]);
     let (i_c, beta_c, f_ext_c) = (&mut out.i_c[..nb], &mut out.beta_c[..nb], &mut out.f_ext_c[..nb]);
     let f_joint = &mut out.f_joint[..nb];
     for i in 1..nb {
-        let x = &x_world[i];
-        let v = x.inv_apply_motion(&v_body[i]);
-        let a = x.inv_apply_motion(&a_body[i]);
+        let (x, p) = (&x_world[i], parent[i]);
+        let s = joint[i].world_s(x);
+        let (v, a) = if body_motion {
+            (x.inv_apply_motion(&v_body[i]), x.inv_apply_motion(&a_body[i]))
+        } else {
+            let (vp, ap) = if p == 0 { (Motion::ZERO, base_a) } else { (v_all[p], a_all[p]) };
+            let s_qd = s * qd[i - 1];
+            (vp + s_qd, ap + s * qdd[i - 1] + vp.cross_motion(&s_qd))
+        };
         let ic = inertia[i].transform_to_parent(x);
-        s_all[i] = joint[i].world_s(x);
+        s_all[i] = s;
         v_all[i] = v;
         a_all[i] = a;
         i_c[i] = ic;
@@ -548,9 +562,8 @@ pub fn aba_derivatives(
     out.qdd.copy_from_slice(data.qdd.as_slice());
     check_vec("qdd", &out.qdd, n)?;
     // the right-hand sides `[-d tau / d q, -d tau / d qd, I]` straight into the rows, at the
-    // forward dynamics' poses, and after the passes at their velocities and accelerations (the
-    // short-chain kernel leaves no accelerations: an RNEA's passes form them, leaving the rest
-    // of `data` as it was)
+    // forward dynamics' poses and accelerations (after the passes at their velocities and
+    // accelerations; the short-chain kernel leaves none, and they are formed from the rates)
     let w = out.width;
     let stride = 4 * w;
     let flat: &mut [Real] = bytemuck::cast_slice_mut(&mut out.rows[..n * w]);
