@@ -31,15 +31,18 @@
 //! The forward dynamics' derivatives follow by the chain rule through `tau(q, qd, qdd(q, qd,
 //! tau)) = tau`: `d qdd / d q = -H^-1 d tau / d q`, `d qdd / d qd = -H^-1 d tau / d qd`,
 //! `d qdd / d tau = H^-1`, with the inverse dynamics' derivatives at the ABA's `qdd` (the joint
-//! forces from the ABA's own velocities and accelerations). The 3n columns are solved with H by
-//! the ABA's inward and outward passes on the articulated inertias it left (RBDA table 7.1 with
-//! no velocity, gravity or external force), O(n) per column, O(n^2) in all
-//! ([`aba_derivatives`]): transposed into rows (one per joint variable, its entries of every
-//! column in vector lanes), so that each body's step loads its joint's data once and runs over
-//! all 3n columns; the identity's columns skip the bodies numbered above their own in the inward
-//! pass, where they are zero. A chain of fewer than 8 joints that `aba` gives to its fixed-size
-//! kernel solves with H's LTDL factor instead, four columns at a time in lanes (O(n^2) per
-//! column, cheaper than the passes at those sizes).
+//! forces from the ABA's own velocities and accelerations). The entries of `[-d tau / d q,
+//! -d tau / d qd, I]` are written straight into rows, one per joint variable with its entries of
+//! every column in vector lanes, and the 3n columns are solved with H by the ABA's inward and
+//! outward passes on the articulated inertias it left (RBDA table 7.1 with no velocity, gravity
+//! or external force), in world coordinates, where nothing is transformed between bodies: O(n)
+//! per column, O(n^2) in all ([`aba_derivatives`]). Each body's step loads its joint's data once
+//! and runs over all 3n columns; the identity's columns skip the bodies numbered above their own
+//! in the inward pass, where they are zero. The first 2n columns are transposed back four by four
+//! into `[d qdd / d q, d qdd / d qd]`; H^-1, symmetric, is read from the rows as they are. A chain
+//! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with H's LTDL factor
+//! instead, four columns at a time in lanes (O(n^2) per column, cheaper than the passes at those
+//! sizes), with the world velocities and accelerations formed outward from the rates.
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
