@@ -54,7 +54,7 @@ use crate::algorithms::short_chain::short_chain_applies;
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Real};
+use crate::spatial::{Force, Inertia, Motion, Real, fma};
 use nalgebra::{DMatrix, DMatrixView, Dyn, U1};
 use wide::f64x4;
 
@@ -428,8 +428,7 @@ fn entries_by_subtree(model: &Model, out: &Passes, mut sink: impl Sink) {
         [row(7), row(8), row(9)],
         [row(10), row(11), row(12)],
     );
-    let dot1 =
-        |m: Motion, a: &[&[Real]; 3], k: usize| m.vy.mul_add(a[2][k], m.vx.mul_add(a[1][k], m.w * a[0][k]));
+    let dot1 = |m: Motion, a: &[&[Real]; 3], k: usize| fma(m.vy, a[2][k], fma(m.vx, a[1][k], m.w * a[0][k]));
     let splat3 = |m: Motion| [f64x4::splat(m.w), f64x4::splat(m.vx), f64x4::splat(m.vy)];
     // a component's bodies from..end in fours, cut to `quads` (every bound then known)
     fn fours(a: &[Real], from: usize, end: usize, quads: usize) -> &[[Real; 4]] {
@@ -455,7 +454,7 @@ fn entries_by_subtree(model: &Model, out: &Passes, mut sink: impl Sink) {
         }
         for i in j + 4 * quads..end {
             let q = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
-            sink.put(i - 1, c, q, sj.w.mul_add(b[i], -2.0 * dot1(pj, &f_s, i)));
+            sink.put(i - 1, c, q, fma(sj.w, b[i], -2.0 * dot1(pj, &f_s, i)));
         }
         // j a proper ancestor of i: row j, column i
         let quads = (end - j - 1) / 4;
