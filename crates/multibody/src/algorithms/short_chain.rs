@@ -9,8 +9,11 @@
 //! 1. inward: the bodies' world inertias `I^w_i`, the composites `I^c_i` and `F_i = I^c_i S^w_i`
 //!    ([`crate::algorithms::crba::chain_composites`], CRBA's short-chain kernel), and
 //!    `H_rc = S^w_r . F_c`;
-//! 2. outward, the bias: `v_i = v_(i-1) + S^w_i qd_i`, `a_i = a_(i-1) + v_i x S^w_i qd_i` from
-//!    `a_0 = -a_g`, `f_i = I^w_i a_i + v_i x* I^w_i v_i - f^ext_i`;
+//! 2. outward, the bias (the joint accelerations zero): the body rates `w_i = w_(i-1) +
+//!    sigma_i qd_i`, the joint points' accelerations `a_(i+1) = a_i - w_i^2 (p_(i+1) - p_i)`
+//!    from `a_1 = -a_g`, and each body's force from its world first moment `h_i` (every point
+//!    r of body i accelerates at `a_i - w_i^2 (r - p_i)`): `f_i = m_i a_i - w_i^2 (h_i - m_i p_i)`,
+//!    its moment `h_i x a_i - w_i^2 (p_i x h_i)`, less `f^ext_i`;
 //! 3. inward: `C_i = S^w_i . sum_(k >= i) f_k`, then `H qdd = tau - C` by `ltdl`'s fixed-size
 //!    factorisation from the tip (RBDA 6.5; its pivots are the ABA's `D_i`);
 //! 4. the force across joint 1, `f_1 = sum_k f_k + sum_j F_j qdd_j` (every body's
@@ -107,25 +110,41 @@ fn forward_dynamics<const N: usize>(
         }
         h[r][r] += arm[r];
     }
-    // the bias forces outward, in world coordinates about the world origin
+    // the bias forces outward, in world coordinates about the world origin, from the joint
+    // points' accelerations: with the joint accelerations zero every body only spins at its
+    // rate w_i about its joint p_i, so a point r of it accelerates at a_p - w_i^2 (r - p_i), and
+    // the body's force (gravity included) is f = m (a_p - g) - w_i^2 (h - m p_i), its moment
+    // h x (a_p - g) - w_i^2 (p_i x h) for its world first moment h (no gyroscopic term in the
+    // plane)
     let g = model.gravity;
-    let (mut v, mut a) = (Motion::ZERO, Motion::new(0.0, -g[0], -g[1]));
+    let (mut w, mut ap, mut pd) = (0.0, [-g[0], -g[1]], [0.0, 0.0]);
     let mut f = [Force::ZERO; N];
     let v_body = data.v.get_mut(1..)?.first_chunk_mut::<N>()?;
     for i in 0..N {
-        let [x, y] = xw[i].r;
-        let w = sign[i] * qd[i];
-        let s_qd = Motion::new(w, w * y, -w * x);
-        v += s_qd;
-        a += v.cross_motion(&s_qd);
-        v_body[i] = xw[i].apply_motion(&v);
+        let (p, rot) = (xw[i].r, (xw[i].c, xw[i].s));
+        w = fma(sign[i], qd[i], w);
+        // the body's velocity in its own coordinates: its rate and its origin's velocity
+        v_body[i] = Motion::new(w, fma(rot.0, pd[0], rot.1 * pd[1]), fma(rot.0, pd[1], -rot.1 * pd[0]));
         let iw = &c.world[i];
-        let fi = iw.mul_motion(&a) + v.cross_force(&iw.mul_motion(&v));
+        let w2 = w * w;
+        let e = [fma(-iw.m, p[0], iw.h[0]), fma(-iw.m, p[1], iw.h[1])];
+        let p_x_h = fma(p[0], iw.h[1], -p[1] * iw.h[0]);
+        let fi = Force::new(
+            fma(-w2, p_x_h, fma(iw.h[0], ap[1], -iw.h[1] * ap[0])),
+            fma(iw.m, ap[0], -w2 * e[0]),
+            fma(iw.m, ap[1], -w2 * e[1]),
+        );
         f[i] = match f_ext {
             ExternalForces::None => fi,
             ExternalForces::World(fe) => fi - *fe.get(i)?,
             ExternalForces::Body(fe) => fi - xw[i].inv_apply_force(fe.get(i)?),
         };
+        // on to the next joint point, d = p_(i+1) - p_i along this body
+        if let Some(next) = xw.get(i + 1) {
+            let d = [next.r[0] - p[0], next.r[1] - p[1]];
+            ap = [fma(-w2, d[0], ap[0]), fma(-w2, d[1], ap[1])];
+            pd = [fma(-w, d[1], pd[0]), fma(w, d[0], pd[1])];
+        }
     }
     // D (tau - C): S+_i . (the subtree's force)
     let mut rhs = [0.0; N];
