@@ -50,7 +50,7 @@ use crate::algorithms::aba::{aba, aba_articulated};
 use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
 use crate::algorithms::ltdl::{ltdl_factor, solve_chain_lanes};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
-use crate::algorithms::short_chain::short_chain_applies;
+use crate::algorithms::short_chain::{short_chain_applies, short_chain_fd_factored};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
@@ -556,9 +556,11 @@ pub fn aba_derivatives(
     // the passes there (docs/benchmarks.md, "Measured choices"); otherwise the ABA's passes,
     // whose articulated inertias the solves reuse
     let dense = short_chain_applies(model) && n < 8;
-    if dense {
+    // the kernel's own factor of H when it takes the input (else H is formed and factored below)
+    let factored = dense && short_chain_fd_factored(model, data, q, qd, tau, f_ext).transpose()?.is_some();
+    if dense && !factored {
         aba(model, data, q, qd, tau, f_ext)?;
-    } else {
+    } else if !dense {
         aba_articulated(model, data, q, qd, tau, f_ext)?;
     }
     out.qdd.copy_from_slice(data.qdd.as_slice());
@@ -577,12 +579,15 @@ pub fn aba_derivatives(
         eye[k] = 1.0;
     }
     if dense {
-        // H at the same poses, its factor, and the 3n columns solved four at a time in lanes
-        if !short_chain_crba(model, data, None) {
-            crba_unchecked(model, data);
+        // H's factor at the same poses (the kernel's, or formed here after the passes), and the
+        // 3n columns solved four at a time in lanes
+        if !factored {
+            if !short_chain_crba(model, data, None) {
+                crba_unchecked(model, data);
+            }
+            data.l.copy_from(&data.h);
+            ltdl_factor(model, &mut data.l)?;
         }
-        data.l.copy_from(&data.h);
-        ltdl_factor(model, &mut data.l)?;
         let mut b = [f64x4::ZERO; 7];
         for v in 0..w {
             for (k, bk) in b.iter_mut().enumerate().take(n) {

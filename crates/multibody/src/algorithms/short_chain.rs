@@ -38,7 +38,7 @@ use crate::spatial::{Force, Inertia, Motion, Real, Transform, fma};
 pub(crate) const SHORT_FD: usize = 8;
 
 /// One [`forward_dynamics`] instance per length (index N - 1).
-type FdFn = fn(&Model, &mut Data, &[Real], &[Real], &[Real], ExternalForces) -> Option<Result<Force>>;
+type FdFn = fn(&Model, &mut Data, &[Real], &[Real], &[Real], ExternalForces, bool) -> Option<Result<Force>>;
 const FD: [FdFn; SHORT_FD] = [
     forward_dynamics::<1>,
     forward_dynamics::<2>,
@@ -62,7 +62,22 @@ pub(crate) fn short_chain_fd(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Option<Result<Force>> {
-    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext) } else { None }
+    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext, false) } else { None }
+}
+
+/// [`short_chain_fd`] that also leaves H's factor `L^T D L` in `data.l`, as
+/// [`crate::ltdl_factor`] would (D on the diagonal, `L_ki` at `(i, k)`; the strict lower
+/// triangle is not written), for the derivatives' solves.
+#[inline]
+pub(crate) fn short_chain_fd_factored(
+    model: &Model,
+    data: &mut Data,
+    q: &[Real],
+    qd: &[Real],
+    tau: &[Real],
+    f_ext: ExternalForces,
+) -> Option<Result<Force>> {
+    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext, true) } else { None }
 }
 
 /// Whether `model` is a chain this kernel takes (its inputs may still send it to the passes).
@@ -77,7 +92,7 @@ pub(crate) fn short_chain_applies(model: &Model) -> bool {
 /// joint 1. `None` (nothing written) when an input fails [`crate::aba`]'s checks (an input
 /// without N entries or with a non-finite one), so that the caller's checks report it, and
 /// `None` (nothing written but the poses' stamp) when a summed angle is out of the sine kernel's
-/// range.
+/// range. With `keep_factor`, H's factor goes into `data.l` too.
 #[inline(never)]
 fn forward_dynamics<const N: usize>(
     model: &Model,
@@ -86,6 +101,7 @@ fn forward_dynamics<const N: usize>(
     qd: &[Real],
     tau: &[Real],
     f_ext: ExternalForces,
+    keep_factor: bool,
 ) -> Option<Result<Force>> {
     let x_tree: &[Transform; N] = model.x_tree.get(1..)?.first_chunk()?;
     let inertia: &[Inertia; N] = model.inertia.get(1..)?.first_chunk()?;
@@ -159,6 +175,15 @@ fn forward_dynamics<const N: usize>(
         return Some(Err(e));
     }
     solve_fixed::<N>(h.as_flattened(), &mut rhs);
+    if keep_factor {
+        // H = D H+ D factors as (D L+ D)^T D+ (D L+ D): L_ki = sigma_k sigma_i L+_ki, same pivots
+        let l = data.l.as_mut_slice().get_mut(..N * N)?;
+        for (k, (col, hk)) in l.chunks_exact_mut(N).zip(&h).enumerate() {
+            for i in 0..=k {
+                col[i] = sign[k] * sign[i] * hk[i];
+            }
+        }
+    }
     let qdd = &mut data.qdd.as_mut_slice()[..N];
     // F^w_j qdd_j = F+_j (sigma_j qdd_j), and sigma_j qdd_j is the solve's result
     let mut f1 = fc;
@@ -245,6 +270,33 @@ mod tests {
                         let (vk, vp) = (dk.v[i], dp.v[i]);
                         let dv = (vk.w - vp.w).abs() + (vk.vx - vp.vx).abs() + (vk.vy - vp.vy).abs();
                         assert!(dv < 1e-13, "n = {n}, body {i}: {vk:?} vs {vp:?}");
+                    }
+                }
+            }
+        }
+    }
+
+    /// The factor that the kernel leaves for the derivatives against `ltdl_factor` of CRBA's H
+    /// at the same state, on every length (the upper triangle and the diagonal, to 1e-12 of
+    /// their scale), with the same accelerations as without it.
+    #[test]
+    fn kept_factor_matches_ltdl_of_crba() {
+        use crate::{crba, ltdl_factor};
+        for n in 1..=SHORT_FD {
+            let m = chain(n);
+            let (mut dk, mut dc) = (Data::new(&m), Data::new(&m));
+            for seed in 0..4 {
+                let (q, qd, tau) = (values(n, seed), values(n, seed + 100), values(n, seed + 200));
+                let plain = aba(&m, &mut dc, &q, &qd, &tau, ExternalForces::None).unwrap().clone();
+                short_chain_fd_factored(&m, &mut dk, &q, &qd, &tau, ExternalForces::None).unwrap().unwrap();
+                assert_eq!(dk.qdd, plain, "n = {n}: the same accelerations");
+                let mut l = crba(&m, &mut dc, &q).unwrap().clone();
+                ltdl_factor(&m, &mut l).unwrap();
+                let scale = l.amax().max(1.0);
+                for k in 0..n {
+                    for i in 0..=k {
+                        let (a, b) = (dk.l[(i, k)], l[(i, k)]);
+                        assert!((a - b).abs() < 1e-12 * scale, "n = {n}, ({i}, {k}): {a} vs {b}");
                     }
                 }
             }
