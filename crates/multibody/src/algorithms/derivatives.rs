@@ -40,8 +40,8 @@
 //! and runs over all 3n columns; the identity's columns skip the bodies numbered above their own
 //! in the inward pass, where they are zero. The first 2n columns are transposed back four by four
 //! into `[d qdd / d q, d qdd / d qd]`; H^-1, symmetric, is read from the rows as they are. A chain
-//! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with H's LTDL factor
-//! instead, four columns at a time in lanes (O(n^2) per column, cheaper than the passes at those
+//! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with the LTDL factor
+//! of H that the kernel formed for the accelerations instead, four columns at a time in lanes (O(n^2) per column, cheaper than the passes at those
 //! sizes), with the world velocities and accelerations formed outward from the rates.
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
