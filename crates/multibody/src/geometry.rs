@@ -94,19 +94,47 @@ impl LinkShape {
     /// capsule's and a disc's in closed form: the lower end point of the segment, or the centre,
     /// less the radius (the same box, without forming the pose and the box).
     pub fn height_above(&self, data: &Data, ground: &Ground) -> Real {
-        let x = &data.x_world[self.body];
-        let world_y = |p: [Real; 2]| x.inv_apply_point(p)[1];
-        if let Some(c) = self.shape.as_capsule() {
+        match ClosedForm::of(self) {
+            Some(lowest) => lowest.height(&data.x_world[self.body], ground),
+            None => self.box_height(data, ground),
+        }
+    }
+
+    /// The signed height of the bottom of the shape's bounding box at its world pose.
+    fn box_height(&self, data: &Data, ground: &Ground) -> Real {
+        self.shape.compute_aabb(&self.world_pose(data)).mins.y - ground.height
+    }
+}
+
+/// The closed form of a capsule's or a disc's lowest point, with its points in body coordinates,
+/// shared by [`LinkShape::height_above`] and [`GroundQuery`] so that both give the same numbers.
+#[derive(Clone, Copy, Debug)]
+enum ClosedForm {
+    /// A capsule: the end points of its segment, and its radius.
+    Segment([Real; 2], [Real; 2], Real),
+    /// A disc: its centre, and its radius.
+    Disc([Real; 2], Real),
+}
+
+impl ClosedForm {
+    /// The closed form of `s`, `None` when it is neither a capsule nor a disc.
+    fn of(s: &LinkShape) -> Option<Self> {
+        let in_body = |p: [Real; 2]| s.shape_x_body.inv_apply_point(p);
+        if let Some(c) = s.shape.as_capsule() {
             let (a, b) = (c.segment.a, c.segment.b);
-            let (ya, yb) = (
-                world_y(self.shape_x_body.inv_apply_point([a.x, a.y])),
-                world_y(self.shape_x_body.inv_apply_point([b.x, b.y])),
-            );
-            ya.min(yb) - c.radius - ground.height
-        } else if let Some(b) = self.shape.as_ball() {
-            world_y(self.shape_x_body.r) - b.radius - ground.height
+            Some(ClosedForm::Segment(in_body([a.x, a.y]), in_body([b.x, b.y]), c.radius))
         } else {
-            self.shape.compute_aabb(&self.world_pose(data)).mins.y - ground.height
+            s.shape.as_ball().map(|b| ClosedForm::Disc(s.shape_x_body.r, b.radius))
+        }
+    }
+
+    /// The signed height above `ground` on a body whose world transform is `x` (`data.x_world`).
+    #[inline(always)]
+    fn height(&self, x: &Transform, ground: &Ground) -> Real {
+        let world_y = |p: [Real; 2]| x.inv_apply_point(p)[1];
+        match *self {
+            ClosedForm::Segment(a, b, r) => world_y(a).min(world_y(b)) - r - ground.height,
+            ClosedForm::Disc(c, r) => world_y(c) - r - ground.height,
         }
     }
 }
@@ -268,12 +296,16 @@ pub fn nearest_to_ground(
     ground: &Ground,
     skip: &[usize],
 ) -> Option<(usize, Real)> {
+    let taken = geometry.shapes.iter().enumerate().filter(|(_, s)| !skip.contains(&s.body));
+    first_lowest(taken.map(|(k, s)| (k, s.height_above(data, ground))))
+}
+
+/// The first `(index, height)` of the least height, `None` for none: the one search of
+/// [`nearest_to_ground`] and [`GroundQuery::nearest`].
+#[inline(always)]
+fn first_lowest(heights: impl Iterator<Item = (usize, Real)>) -> Option<(usize, Real)> {
     let mut best: Option<(usize, Real)> = None;
-    for (k, s) in geometry.shapes.iter().enumerate() {
-        if skip.contains(&s.body) {
-            continue;
-        }
-        let d = s.height_above(data, ground);
+    for (k, d) in heights {
         if best.is_none_or(|(_, b)| d < b) {
             best = Some((k, d));
         }
@@ -283,9 +315,9 @@ pub fn nearest_to_ground(
 
 /// [`nearest_to_ground`] for repeated queries on one geometry (a run's fall check at every
 /// sample): the shapes on the skipped bodies left out, and the closed forms of
-/// [`LinkShape::height_above`] prepared once, a capsule's end points and a disc's centre in
-/// body coordinates (the same numbers that `height_above` forms at each call), so that a
-/// query is two or three multiply-adds per point and no shape look-up.
+/// [`LinkShape::height_above`] prepared once (a capsule's end points and a disc's centre in
+/// body coordinates), so that a query is two or three multiply-adds per point and no shape
+/// look-up.
 #[derive(Clone, Debug, Default)]
 pub struct GroundQuery {
     /// Per shape taken: its index in the geometry, its body and its lowest point's form.
@@ -295,12 +327,10 @@ pub struct GroundQuery {
 /// The lowest point of a shape, in the form that [`GroundQuery`] evaluates.
 #[derive(Clone, Debug)]
 enum Lowest {
-    /// A capsule: the end points of its segment in body coordinates, and its radius.
-    Segment([Real; 2], [Real; 2], Real),
-    /// A disc: its centre in body coordinates, and its radius.
-    Disc([Real; 2], Real),
+    /// A capsule or a disc, in closed form.
+    Closed(ClosedForm),
     /// Any other shape, by its bounding box.
-    Other(LinkShape),
+    Box(LinkShape),
 }
 
 impl GroundQuery {
@@ -312,16 +342,7 @@ impl GroundQuery {
             .enumerate()
             .filter(|(_, s)| !skip.contains(&s.body))
             .map(|(k, s)| {
-                let in_body = |p: [Real; 2]| s.shape_x_body.inv_apply_point(p);
-                let lowest = if let Some(c) = s.shape.as_capsule() {
-                    let (a, b) = (c.segment.a, c.segment.b);
-                    Lowest::Segment(in_body([a.x, a.y]), in_body([b.x, b.y]), c.radius)
-                } else if let Some(b) = s.shape.as_ball() {
-                    Lowest::Disc(s.shape_x_body.r, b.radius)
-                } else {
-                    Lowest::Other(s.clone())
-                };
-                (k, s.body, lowest)
+                (k, s.body, ClosedForm::of(s).map_or_else(|| Lowest::Box(s.clone()), Lowest::Closed))
             })
             .collect();
         GroundQuery { shapes }
@@ -331,20 +352,13 @@ impl GroundQuery {
     /// [`GroundQuery::new`], the same numbers: `(shape index, signed distance)`, `None` when no
     /// shape is left. `data` must hold the body poses. Allocates nothing.
     pub fn nearest(&self, data: &Data, ground: &Ground) -> Option<(usize, Real)> {
-        let mut best: Option<(usize, Real)> = None;
-        for (k, body, lowest) in &self.shapes {
-            let x = &data.x_world[*body];
-            let world_y = |p: [Real; 2]| x.inv_apply_point(p)[1];
-            let d = match lowest {
-                Lowest::Segment(a, b, r) => world_y(*a).min(world_y(*b)) - r - ground.height,
-                Lowest::Disc(c, r) => world_y(*c) - r - ground.height,
-                Lowest::Other(s) => s.height_above(data, ground),
+        first_lowest(self.shapes.iter().map(|(k, body, form)| {
+            let d = match form {
+                Lowest::Closed(p) => p.height(&data.x_world[*body], ground),
+                Lowest::Box(s) => s.box_height(data, ground),
             };
-            if best.is_none_or(|(_, b)| d < b) {
-                best = Some((*k, d));
-            }
-        }
-        best
+            (*k, d)
+        }))
     }
 }
 
@@ -630,56 +644,89 @@ mod tests {
     use super::*;
     use parry2d_f64::shape::Cuboid;
 
-    /// The prepared query gives what `nearest_to_ground` gives, bit for bit: skeletons with and
-    /// without a radius, a geometry with offset and rotated capsules, a disc and a rectangle,
-    /// with and without skipped bodies, at many poses.
+    /// The ground query against heights written by hand: a capsule and a disc on the first body
+    /// of a two-link arm, a rotated rectangle and a rotated capsule on the second, at several
+    /// poses, with and without skipped bodies, to 1e-12; `nearest_to_ground` picks the same.
     #[test]
-    fn ground_query_matches_nearest_to_ground() {
-        use crate::{forward_kinematics, models};
-        let pendulum = models::triple_pendulum();
-        let mut mixed = skeleton(&pendulum, 0.02);
+    fn ground_query_gives_closed_form_heights() {
+        use crate::builder::{JointSpec, ModelBuilder};
+        use crate::forward_kinematics;
+        let mut b = ModelBuilder::new();
+        let inertia = Inertia::new(1.0, [0.5, 0.0], 0.1);
+        b.add_body("l1", "world", JointSpec::revolute("j1"), inertia).unwrap();
+        b.add_body("l2", "l1", JointSpec::revolute("j2").at_pose(1.0, 0.0, 0.0), inertia).unwrap();
+        let arm = b.build().unwrap();
         let placed = |body: usize, x: Transform, shape: SharedShape, kind: ShapeKind| LinkShape {
-            link: format!("extra{body}"),
+            link: format!("shape{body}"),
             body,
             shape_x_body: x,
             shape,
             kind,
             source: "collision",
         };
-        mixed.shapes.extend([
-            placed(
-                2,
-                Transform::new(0.4, [0.05, 0.1]),
-                SharedShape::new(Capsule::new(Vector::new(-0.1, 0.0), Vector::new(0.1, 0.05), 0.03)),
-                ShapeKind::Capsule,
-            ),
-            placed(3, Transform::new(-0.7, [0.0, 0.2]), SharedShape::new(Ball::new(0.04)), ShapeKind::Disc),
-            placed(
-                1,
-                Transform::new(0.3, [0.02, 0.15]),
-                SharedShape::new(Cuboid::new(Vector::new(0.05, 0.02))),
-                ShapeKind::Rectangle,
-            ),
-        ]);
-        let geometries = [skeleton(&pendulum, 0.0), skeleton(&pendulum, 0.03), mixed];
-        let ground = Ground { height: -0.02 };
-        let mut data = Data::new(&pendulum);
-        for geometry in &geometries {
-            for skip in [&[][..], &[1][..], &[1, 2, 3][..]] {
-                let query = GroundQuery::new(geometry, skip);
-                for k in 0..20 {
-                    let q: Vec<Real> = (0..3).map(|j| 2.5 * ((1 + j + 3 * k) as Real * 0.9).sin()).collect();
-                    forward_kinematics(&pendulum, &mut data, &q).unwrap();
-                    let want = nearest_to_ground(geometry, &data, &ground, skip);
-                    let got = query.nearest(&data, &ground);
-                    assert_eq!(
-                        want.map(|(i, d)| (i, d.to_bits())),
-                        got.map(|(i, d)| (i, d.to_bits())),
-                        "skip {skip:?}, pose {k}"
-                    );
+        let (phi, psi) = (0.4, -0.7);
+        let geometry = RobotGeometry {
+            shapes: vec![
+                placed(
+                    1,
+                    Transform::IDENTITY,
+                    SharedShape::new(Capsule::new(Vector::new(0.0, 0.0), Vector::new(1.0, 0.0), 0.05)),
+                    ShapeKind::Capsule,
+                ),
+                placed(1, Transform::new(0.3, [0.5, 0.2]), SharedShape::new(Ball::new(0.1)), ShapeKind::Disc),
+                placed(
+                    2,
+                    Transform::new(phi, [0.3, 0.0]),
+                    SharedShape::new(Cuboid::new(Vector::new(0.2, 0.05))),
+                    ShapeKind::Rectangle,
+                ),
+                placed(
+                    2,
+                    Transform::new(psi, [0.1, 0.1]),
+                    SharedShape::new(Capsule::new(Vector::new(-0.1, 0.0), Vector::new(0.1, 0.0), 0.02)),
+                    ShapeKind::Capsule,
+                ),
+            ],
+        };
+        let h = -0.03;
+        let ground = Ground { height: h };
+        // the lowest height of each shape at joint angles (t1, t2), from the angles alone
+        let expected = |t1: Real, t2: Real| -> [Real; 4] {
+            let (t12, elbow_y) = (t1 + t2, t1.sin());
+            let disc_y = 0.5 * t1.sin() + 0.2 * t1.cos();
+            let box_y =
+                elbow_y + 0.3 * t12.sin() - 0.2 * (t12 + phi).sin().abs() - 0.05 * (t12 + phi).cos().abs();
+            let centre_y = elbow_y + 0.1 * t12.sin() + 0.1 * t12.cos();
+            let half_y = 0.1 * (t12 + psi).sin().abs();
+            [0.0_f64.min(t1.sin()) - 0.05 - h, disc_y - 0.1 - h, box_y - h, centre_y - half_y - 0.02 - h]
+        };
+        let mut data = Data::new(&arm);
+        let poses = [(0.0, 0.0), (-0.5, 0.3), (0.8, -2.0), (-2.4, 1.1), (3.0, 2.5), (-1.3, -1.9), (1.9, 0.4)];
+        let mut closer = [0; 4];
+        for (t1, t2) in poses {
+            forward_kinematics(&arm, &mut data, &[t1, t2]).unwrap();
+            let want = expected(t1, t2);
+            for (s, w) in geometry.shapes.iter().zip(want) {
+                let got = s.height_above(&data, &ground);
+                assert!((got - w).abs() < 1e-12, "pose ({t1}, {t2}), {}: {got} vs {w}", s.kind.name());
+            }
+            for (skip, from) in [(&[][..], 0), (&[1][..], 2)] {
+                let (k, d) = GroundQuery::new(&geometry, skip).nearest(&data, &ground).unwrap();
+                let best = want[from..].iter().copied().fold(Real::INFINITY, Real::min);
+                assert!((d - best).abs() < 1e-12, "pose ({t1}, {t2}), skip {skip:?}: {d} vs {best}");
+                assert!(
+                    (want[k] - best).abs() < 1e-12 && k >= from,
+                    "pose ({t1}, {t2}), skip {skip:?}: shape {k}"
+                );
+                assert_eq!(nearest_to_ground(&geometry, &data, &ground, skip).map(|(i, _)| i), Some(k));
+                if skip.is_empty() {
+                    closer[k] += 1;
                 }
             }
+            assert!(GroundQuery::new(&geometry, &[1, 2]).nearest(&data, &ground).is_none());
+            assert!(nearest_to_ground(&geometry, &data, &ground, &[1, 2]).is_none());
         }
+        assert!(closer.iter().filter(|&&c| c > 0).count() >= 3, "several shapes are the lowest: {closer:?}");
     }
 
     /// The closed forms of `height_above` (capsules, discs) against parry's bounding boxes, to
