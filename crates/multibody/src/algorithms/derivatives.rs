@@ -487,6 +487,9 @@ pub struct AbaDerivatives {
     /// Per body (per [`work_slot`]), three rows of `width` vectors: the articulated forces of
     /// the inward pass, then the accelerations of the outward pass, component by component.
     work: Vec<f64x4>,
+    /// Per body, the articulated `U_i` in world coordinates: formed by the solves' inward pass
+    /// and read again by their outward pass.
+    u_world: Vec<Force>,
     /// Vectors per row: the 3n columns in lanes of 4, rounded up.
     width: usize,
 }
@@ -502,6 +505,7 @@ impl AbaDerivatives {
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
             work: vec![f64x4::ZERO; 3 * if model.is_chain() { 3 } else { model.nb } * width],
+            u_world: vec![Force::ZERO; model.nb],
             width,
         }
     }
@@ -599,7 +603,7 @@ pub fn aba_derivatives(
             }
         }
     } else {
-        articulated_solve(model, data, &out.passes.s, w, &mut out.rows, &mut out.work);
+        articulated_solve(model, data, &out.passes.s, w, &mut out.rows, &mut out.work, &mut out.u_world);
     }
     // the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`, four columns
     // and four rows at a time (each group of lanes is four consecutive columns there)
@@ -646,7 +650,8 @@ pub fn aba_derivatives(
 /// have a zero `p_i` and `u_i` at every body numbered above the column's own (a parent's number
 /// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
 /// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
-/// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero).
+/// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero). `u_world` holds each
+/// body's `U_i` in world coordinates between the two passes.
 fn articulated_solve(
     model: &Model,
     data: &Data,
@@ -654,19 +659,22 @@ fn articulated_solve(
     width: usize,
     b: &mut [f64x4],
     work: &mut [f64x4],
+    u_world: &mut [Force],
 ) {
     let (nb, w) = (model.nb, width);
     let n = nb - 1;
     let (parent, children) = (&model.parent[..nb], &model.children[..nb]);
     let (x_world, u_vec, d_inv, s_world) =
         (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
-    let b = &mut b[..n * w];
-    let lanes = |i: usize| Lanes::of(&s_world[i], &x_world[i].inv_apply_force(&u_vec[i]), d_inv[i]);
+    let (b, u_world) = (&mut b[..n * w], &mut u_world[..nb]);
     let slot = |i: usize| work_slot(model, i);
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
-        let (up, k) = (parent[i], lanes(i));
+        // U_i turned into world coordinates once, for both passes
+        let u = x_world[i].inv_apply_force(&u_vec[i]);
+        u_world[i] = u;
+        let (up, k) = (parent[i], Lanes::of(&s_world[i], &u, d_inv[i]));
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
         if children[i].is_empty() {
@@ -697,7 +705,7 @@ fn articulated_solve(
         }
     }
     for i in 1..nb {
-        let (up, k) = (parent[i], lanes(i));
+        let (up, k) = (parent[i], Lanes::of(&s_world[i], &u_world[i], d_inv[i]));
         let (a, o) = two_slots(work, w, slot(up), slot(i));
         let (an, rest) = a.split_at(w);
         let (ax, ay) = rest.split_at(w);
