@@ -603,7 +603,13 @@ pub fn aba_derivatives(
             }
         }
     } else {
-        articulated_solve(model, data, &out.passes.s, w, &mut out.rows, &mut out.work, &mut out.u_world);
+        // chain or tree decided once here, for the solves' work slots
+        let (s, rows, work, u) = (&out.passes.s, &mut out.rows, &mut out.work, &mut out.u_world);
+        if model.is_chain() {
+            articulated_solve::<true>(model, data, s, w, rows, work, u);
+        } else {
+            articulated_solve::<false>(model, data, s, w, rows, work, u);
+        }
     }
     // the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`, four columns
     // and four rows at a time (each group of lanes is four consecutive columns there)
@@ -651,8 +657,9 @@ pub fn aba_derivatives(
 /// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
 /// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
 /// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero). `u_world` holds each
-/// body's `U_i` in world coordinates between the two passes.
-fn articulated_solve(
+/// body's `U_i` in world coordinates between the two passes. `CHAIN` is [`Model::is_chain`],
+/// decided once by the caller, for the work rows' slots.
+fn articulated_solve<const CHAIN: bool>(
     model: &Model,
     data: &Data,
     s_world: &[Motion],
@@ -667,7 +674,7 @@ fn articulated_solve(
     let (x_world, u_vec, d_inv, s_world) =
         (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
     let (b, u_world) = (&mut b[..n * w], &mut u_world[..nb]);
-    let slot = |i: usize| work_slot(model, i);
+    let slot = |i: usize| work_slot(CHAIN, i);
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
@@ -715,12 +722,12 @@ fn articulated_solve(
     }
 }
 
-/// Body i's slot of [`articulated_solve`]'s work rows: its own in a tree; in a chain, where a
-/// body's rows are read only by its neighbours, two alternating slots after the root's (which
-/// stays zero), so that the rows stay in the nearest cache.
+/// Body i's slot of [`articulated_solve`]'s work rows: its own in a tree; in a chain (`chain`),
+/// where a body's rows are read only by its neighbours, two alternating slots after the root's
+/// (which stays zero), so that the rows stay in the nearest cache.
 #[inline(always)]
-fn work_slot(model: &Model, i: usize) -> usize {
-    if model.is_chain() && i > 0 { 1 + i % 2 } else { i }
+fn work_slot(chain: bool, i: usize) -> usize {
+    if chain && i > 0 { 1 + i % 2 } else { i }
 }
 
 /// Slots `from` (read) and `to` (written) of the work rows, three rows of `w` each (`from !=
