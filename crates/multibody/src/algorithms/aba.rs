@@ -37,7 +37,7 @@ pub fn aba<'a>(
 ) -> Result<&'a DVector<Real>> {
     // the kernel makes the same checks on its fixed-size arrays and declines a bad input,
     // which the general checks then report
-    if let Some(r) = short_chain_fd(model, data, q, qd, tau, f_ext) {
+    if let Some(r) = short_chain_fd(model, data, q, qd, tau, f_ext, false) {
         r?;
         return Ok(&data.qdd);
     }
@@ -56,7 +56,7 @@ pub(crate) fn aba_unchecked(
     tau: &[Real],
     f_ext: ExternalForces,
 ) -> Result<()> {
-    match short_chain_fd(model, data, q, qd, tau, f_ext) {
+    match short_chain_fd(model, data, q, qd, tau, f_ext, false) {
         Some(r) => r.map(|_| ()),
         None => aba_passes(model, data, q, qd, tau, f_ext),
     }
@@ -76,7 +76,7 @@ pub fn aba_with_base_force<'a>(
     f_ext: ExternalForces,
 ) -> Result<(&'a DVector<Real>, Force)> {
     // the kernel checks its inputs as `check_inputs` does (see `aba`)
-    let f1 = match short_chain_fd(model, data, q, qd, tau, f_ext) {
+    let f1 = match short_chain_fd(model, data, q, qd, tau, f_ext, false) {
         Some(r) => r?,
         None => {
             check_inputs(model, q, qd, tau, f_ext)?;

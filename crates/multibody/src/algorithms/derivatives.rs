@@ -50,7 +50,7 @@ use crate::algorithms::aba::{aba, aba_articulated};
 use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
 use crate::algorithms::ltdl::{ltdl_factor, solve_chain_lanes};
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
-use crate::algorithms::short_chain::{short_chain_applies, short_chain_fd_factored};
+use crate::algorithms::short_chain::{short_chain_applies, short_chain_fd};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
@@ -561,7 +561,7 @@ pub fn aba_derivatives(
     // whose articulated inertias the solves reuse
     let dense = short_chain_applies(model) && n < 8;
     // the kernel's own factor of H when it takes the input (else H is formed and factored below)
-    let factored = dense && short_chain_fd_factored(model, data, q, qd, tau, f_ext).transpose()?.is_some();
+    let factored = dense && short_chain_fd(model, data, q, qd, tau, f_ext, true).transpose()?.is_some();
     if dense && !factored {
         aba(model, data, q, qd, tau, f_ext)?;
     } else if !dense {

@@ -52,7 +52,9 @@ const FD: [FdFn; SHORT_FD] = [
 
 /// The kernel when the topology and the length of `q` call for it, with the force across joint 1
 /// (world coordinates, about the world origin): `None` (nothing written but the poses' stamp)
-/// when it does not apply, so that the ABA's passes take the input.
+/// when it does not apply, so that the ABA's passes take the input. With `keep_factor` it also
+/// leaves H's factor `L^T D L` in `data.l`, as [`crate::ltdl_factor`] would (D on the diagonal,
+/// `L_ki` at `(i, k)`; the strict lower triangle is not written), for the derivatives' solves.
 #[inline]
 pub(crate) fn short_chain_fd(
     model: &Model,
@@ -61,23 +63,13 @@ pub(crate) fn short_chain_fd(
     qd: &[Real],
     tau: &[Real],
     f_ext: ExternalForces,
+    keep_factor: bool,
 ) -> Option<Result<Force>> {
-    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext, false) } else { None }
-}
-
-/// [`short_chain_fd`] that also leaves H's factor `L^T D L` in `data.l`, as
-/// [`crate::ltdl_factor`] would (D on the diagonal, `L_ki` at `(i, k)`; the strict lower
-/// triangle is not written), for the derivatives' solves.
-#[inline]
-pub(crate) fn short_chain_fd_factored(
-    model: &Model,
-    data: &mut Data,
-    q: &[Real],
-    qd: &[Real],
-    tau: &[Real],
-    f_ext: ExternalForces,
-) -> Option<Result<Force>> {
-    if short_chain_applies(model) { FD[model.nv() - 1](model, data, q, qd, tau, f_ext, true) } else { None }
+    if short_chain_applies(model) {
+        FD[model.nv() - 1](model, data, q, qd, tau, f_ext, keep_factor)
+    } else {
+        None
+    }
 }
 
 /// Whether `model` is a chain this kernel takes (its inputs may still send it to the passes).
@@ -254,7 +246,7 @@ mod tests {
                 for f_ext in [ExternalForces::None, ExternalForces::World(&f), ExternalForces::Body(&f)] {
                     let qdd = aba(&m, &mut dk, &q, &qd, &tau, f_ext).unwrap().clone();
                     assert!(
-                        short_chain_fd(&m, &mut dk, &q, &qd, &tau, f_ext).is_some(),
+                        short_chain_fd(&m, &mut dk, &q, &qd, &tau, f_ext, false).is_some(),
                         "n = {n}: the kernel applies"
                     );
                     aba_articulated(&m, &mut dp, &q, &qd, &tau, f_ext).unwrap();
@@ -288,7 +280,7 @@ mod tests {
             for seed in 0..4 {
                 let (q, qd, tau) = (values(n, seed), values(n, seed + 100), values(n, seed + 200));
                 let plain = aba(&m, &mut dc, &q, &qd, &tau, ExternalForces::None).unwrap().clone();
-                short_chain_fd_factored(&m, &mut dk, &q, &qd, &tau, ExternalForces::None).unwrap().unwrap();
+                short_chain_fd(&m, &mut dk, &q, &qd, &tau, ExternalForces::None, true).unwrap().unwrap();
                 assert_eq!(dk.qdd, plain, "n = {n}: the same accelerations");
                 let mut l = crba(&m, &mut dc, &q).unwrap().clone();
                 ltdl_factor(&m, &mut l).unwrap();
@@ -365,7 +357,7 @@ mod tests {
             (good, good, nan_at(0), Error::NonFinite { what: "tau", at: Location::Index(0) }),
         ];
         for (q, qd, tau, want) in cases {
-            assert!(short_chain_fd(&m, &mut d, &q, &qd, &tau, ExternalForces::None).is_none());
+            assert!(short_chain_fd(&m, &mut d, &q, &qd, &tau, ExternalForces::None, false).is_none());
             assert_eq!(aba(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(), want);
             assert_eq!(
                 aba_with_base_force(&m, &mut d, &q, &qd, &tau, ExternalForces::None).unwrap_err(),
@@ -378,7 +370,7 @@ mod tests {
         assert_eq!(e, Error::SizeMismatch { what: "qd", expected: 3, got: 2 });
         let long = [Force::ZERO; 4];
         for fe in [ExternalForces::World(&long), ExternalForces::Body(&f[..2])] {
-            assert!(short_chain_fd(&m, &mut d, &good, &good, &good, fe).is_none());
+            assert!(short_chain_fd(&m, &mut d, &good, &good, &good, fe, false).is_none());
             let e = aba_with_base_force(&m, &mut d, &good, &good, &good, fe).unwrap_err();
             assert!(matches!(e, Error::SizeMismatch { what: "external forces", expected: 3, .. }), "{e}");
         }
@@ -394,7 +386,9 @@ mod tests {
     fn kernel_scope() {
         let long = models::revolute_chain(SHORT_FD + 1);
         let z = vec![0.1; SHORT_FD + 1];
-        assert!(short_chain_fd(&long, &mut Data::new(&long), &z, &z, &z, ExternalForces::None).is_none());
+        assert!(
+            short_chain_fd(&long, &mut Data::new(&long), &z, &z, &z, ExternalForces::None, false).is_none()
+        );
         let mut b = ModelBuilder::new();
         b.add_body(
             "a",
@@ -405,8 +399,16 @@ mod tests {
         .unwrap();
         let rotated = b.build().unwrap();
         assert!(
-            short_chain_fd(&rotated, &mut Data::new(&rotated), &[0.1], &[0.0], &[0.0], ExternalForces::None)
-                .is_none()
+            short_chain_fd(
+                &rotated,
+                &mut Data::new(&rotated),
+                &[0.1],
+                &[0.0],
+                &[0.0],
+                ExternalForces::None,
+                false
+            )
+            .is_none()
         );
     }
 }
