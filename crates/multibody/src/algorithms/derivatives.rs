@@ -41,14 +41,14 @@
 //! in the inward pass, where they are zero. The first 2n columns are transposed back four by four
 //! into `[d qdd / d q, d qdd / d qd]`; H^-1, symmetric, is read from the rows as they are. A chain
 //! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with the LTDL factor
-//! of H that the kernel formed for the accelerations instead, four columns at a time in lanes (O(n^2) per column, cheaper than the passes at those
-//! sizes), with the world velocities and accelerations formed outward from the rates.
+//! of H that the kernel formed for the accelerations instead, four columns at a time in lanes
+//! (O(n^2) per column, cheaper than the passes at those sizes), with the world velocities and
+//! accelerations formed outward from the rates.
 //!
 //! Allocation-free after [`RneaDerivatives::new`] and [`AbaDerivatives::new`].
 
-use crate::algorithms::aba::{aba, aba_articulated};
-use crate::algorithms::crba::{crba_unchecked, short_chain_crba};
-use crate::algorithms::ltdl::{ltdl_factor, solve_chain_lanes};
+use crate::algorithms::aba::aba_articulated;
+use crate::algorithms::ltdl::solve_chain_lanes;
 use crate::algorithms::rnea::{ExternalForces, rnea_passes};
 use crate::algorithms::short_chain::{short_chain_applies, short_chain_fd};
 use crate::data::Data;
@@ -556,15 +556,14 @@ pub fn aba_derivatives(
         });
     }
     // a short chain below 8 joints (where `ltdl` factors and solves on fixed-size arrays): the
-    // forward dynamics by its fixed-size kernel and the solves with H's factor, cheaper than
-    // the passes there (docs/benchmarks.md, "Measured choices"); otherwise the ABA's passes,
-    // whose articulated inertias the solves reuse
-    let dense = short_chain_applies(model) && n < 8;
-    // the kernel's own factor of H when it takes the input (else H is formed and factored below)
-    let factored = dense && short_chain_fd(model, data, q, qd, tau, f_ext, true).transpose()?.is_some();
-    if dense && !factored {
-        aba(model, data, q, qd, tau, f_ext)?;
-    } else if !dense {
+    // forward dynamics by its fixed-size kernel, which keeps its factor of H for the solves,
+    // cheaper than the passes there (docs/benchmarks.md, "Measured choices"); otherwise, or
+    // when the kernel declines the input, the ABA's passes, whose articulated inertias the
+    // solves reuse (and whose checks report a bad input)
+    let factored = short_chain_applies(model)
+        && n < 8
+        && short_chain_fd(model, data, q, qd, tau, f_ext, true).transpose()?.is_some();
+    if !factored {
         aba_articulated(model, data, q, qd, tau, f_ext)?;
     }
     out.qdd.copy_from_slice(data.qdd.as_slice());
@@ -576,22 +575,14 @@ pub fn aba_derivatives(
     let stride = 4 * w;
     let flat: &mut [Real] = bytemuck::cast_slice_mut(&mut out.rows[..n * w]);
     let sink = Rows { flat: &mut *flat, stride, n };
-    derivatives_unchecked(model, data, &mut out.passes, sink, None, !dense, qd, &out.qdd, f_ext);
+    derivatives_unchecked(model, data, &mut out.passes, sink, None, !factored, qd, &out.qdd, f_ext);
     for (k, row) in flat.chunks_exact_mut(stride).enumerate() {
         let eye = &mut row[2 * n..3 * n];
         eye.fill(0.0);
         eye[k] = 1.0;
     }
-    if dense {
-        // H's factor at the same poses (the kernel's, or formed here after the passes), and the
-        // 3n columns solved four at a time in lanes
-        if !factored {
-            if !short_chain_crba(model, data, None) {
-                crba_unchecked(model, data);
-            }
-            data.l.copy_from(&data.h);
-            ltdl_factor(model, &mut data.l)?;
-        }
+    if factored {
+        // the 3n columns solved with the kernel's factor of H, four at a time in lanes
         let mut b = [f64x4::ZERO; 7];
         for v in 0..w {
             for (k, bk) in b.iter_mut().enumerate().take(n) {
@@ -823,7 +814,7 @@ mod tests {
     use super::*;
     use crate::builder::{JointSpec, ModelBuilder};
     use crate::spatial::Inertia;
-    use crate::{crba, models, rnea};
+    use crate::{aba, crba, models, rnea};
 
     /// A tree of every joint kind on rotated placements, in a numbering that is not
     /// depth-first (body 4 hangs on body 1 after body 3 on body 2).
@@ -1034,6 +1025,36 @@ mod tests {
             assert_eq!(used.dqdd_dqd(), fresh.dqdd_dqd(), "n {n}");
             assert_eq!(used.dqdd_dtau(), fresh.dqdd_dtau(), "n {n}");
             assert!(fresh.dqdd_dq().amax() > 0.0 && fresh.dqdd_dtau().amax() > 0.0);
+        }
+    }
+
+    /// A short chain's input that its kernel declines goes by the ABA's passes: a non-finite
+    /// entry gets the checks' typed error, and a summed angle out of the sine kernel's range
+    /// still gives `d qdd / d tau` with `H d qdd / d tau = I` (1e-10) and the derivatives of the
+    /// same state shifted by whole turns into range (1e-6 of their scale).
+    #[test]
+    fn aba_derivatives_of_a_declined_input() {
+        use crate::error::{Error, Location};
+        let model = models::revolute_chain(3);
+        let (mut data, mut out) = (Data::new(&model), AbaDerivatives::new(&model));
+        let (qd, tau) = ([0.3, -0.2, 0.5], [0.1, 0.4, -0.3]);
+        let bad = [0.2, Real::NAN, 0.1];
+        let e =
+            aba_derivatives(&model, &mut data, &mut out, &[0.1, 0.2, 0.3], &bad, &tau, ExternalForces::None)
+                .unwrap_err();
+        assert_eq!(e, Error::NonFinite { what: "qd", at: Location::Index(1) });
+        let turns = 2.0 * std::f64::consts::PI * 20_000.0;
+        let (far, near) = ([0.4 + turns, -0.7, 1.1], [0.4, -0.7, 1.1]);
+        aba_derivatives(&model, &mut data, &mut out, &far, &qd, &tau, ExternalForces::None).unwrap();
+        let h = crba(&model, &mut Data::new(&model), &far).unwrap().clone();
+        let eye = &h * out.dqdd_dtau();
+        assert!((eye - DMatrix::<Real>::identity(3, 3)).amax() < 1e-10);
+        let (mut near_data, mut near_out) = (Data::new(&model), AbaDerivatives::new(&model));
+        aba_derivatives(&model, &mut near_data, &mut near_out, &near, &qd, &tau, ExternalForces::None)
+            .unwrap();
+        for (got, want) in [(out.dqdd_dq(), near_out.dqdd_dq()), (out.dqdd_dqd(), near_out.dqdd_dqd())] {
+            let scale = want.amax().max(1.0);
+            assert!((got - want).amax() < 1e-6 * scale, "{got} vs {want}");
         }
     }
 }
