@@ -83,8 +83,9 @@ pub struct Coupling {
 }
 
 /// What the algorithms need to know about the shape of a tree, decided once when the model is
-/// built: whether it is a serial chain, whether every joint is revolute on a placement without
-/// rotation (a chain of such joints takes each body's angle as the sum of the joint angles),
+/// built: whether it is a serial chain, whether every placement is without rotation and whether
+/// every joint is revolute too (a chain of such joints takes each body's angle as the sum of the
+/// joint angles),
 /// the joints' senses, each body's depth, where the bodies of a subtree are numbered
 /// consecutively (depth-first numbering, as the URDF loader gives) its range, and from which
 /// joint the poses need sines and cosines.
@@ -92,6 +93,8 @@ pub struct Coupling {
 pub struct Topology {
     pub(crate) chain: bool,
     pub(crate) unrotated_revolute: bool,
+    /// Whether every placement is without rotation (any joint types).
+    pub(crate) unrotated: bool,
     pub(crate) signs: Vec<Real>,
     pub(crate) depth: Vec<usize>,
     pub(crate) subtree_end: Vec<usize>,
@@ -109,7 +112,8 @@ impl Topology {
         let chain = (1..nb).all(|i| parent[i] == i - 1);
         // no rotation: cos 1 and sin +0 exactly (a sine of -0 takes the general way)
         let unrotated = |x: &Transform| x.c.to_bits() == 1.0f64.to_bits() && x.s.to_bits() == 0;
-        let unrotated_revolute = (1..nb).all(|i| joint_type[i].is_revolute() && unrotated(&x_tree[i]));
+        let all_unrotated = (1..nb).all(|i| unrotated(&x_tree[i]));
+        let unrotated_revolute = all_unrotated && (1..nb).all(|i| joint_type[i].is_revolute());
         let signs = (1..nb)
             .map(|i| match joint_type[i] {
                 JointType::Revolute => 1.0,
@@ -131,7 +135,16 @@ impl Topology {
         }
         let subtree_contiguous = (0..nb).map(|i| subtree_end[i] - i == size[i]).collect();
         let trig_from = (1..nb).take_while(|&i| matches!(joint_type[i], JointType::Prismatic { .. })).count();
-        Topology { chain, unrotated_revolute, signs, depth, subtree_end, subtree_contiguous, trig_from }
+        Topology {
+            chain,
+            unrotated_revolute,
+            unrotated: all_unrotated,
+            signs,
+            depth,
+            subtree_end,
+            subtree_contiguous,
+            trig_from,
+        }
     }
 
     /// Whether every body hangs on the one before it (`parent(i) = i - 1`).

@@ -115,7 +115,7 @@ fn short_chain<const N: usize>(model: &Model, data: &mut Data, q: Option<&[Real]
     let mut xw = [Transform::IDENTITY; N];
     match q.map(<&[Real; N]>::try_from) {
         Some(Ok(q)) => {
-            if summed_chain_poses(data, sign, q, x_tree, &mut xw).is_none() {
+            if summed_chain_poses(data, None, sign, q, x_tree, &mut xw).is_none() {
                 return false;
             }
         }

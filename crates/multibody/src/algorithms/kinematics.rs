@@ -22,7 +22,15 @@ use nalgebra::DMatrix;
 /// them ([`crate::rnea_at_poses`], [`crate::crba_rows_at_poses`]).
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[Real]) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
-    poses(model, data, q);
+    // a short chain on placements without rotation from its summed angles (a balance
+    // controller's augmented chain, whose carriage is prismatic, at every control step)
+    let t = &model.topology;
+    let n = model.nv();
+    let summed =
+        t.chain && t.unrotated && (1..=SHORT_POSES).contains(&n) && SHORT[n - 1](model, data, q).is_some();
+    if !summed {
+        poses(model, data, q);
+    }
     Ok(data.current_poses())
 }
 
@@ -82,16 +90,20 @@ pub(crate) fn poses(model: &Model, data: &mut Data, q: &[Real]) {
     }
 }
 
-/// The poses of a chain of N revolute joints (senses `sign`) on placements without rotation,
-/// from the summed joint angles: body i's angle is `theta_i = sum of sign_j q_j` up to i, so the
-/// rotations come from one block of sines and cosines and no body waits for its parent's
-/// rotation product. Writes `x_up`, `x_world` (bodies 1..=N) with a new stamp, and the world
-/// poses into `xw` too (the caller's registers or stack, not a reload from `data`); `None`
-/// (nothing written but the stamp) when an angle is not finite or out of the sine kernel's
-/// range. The short-chain kernel of CRBA forms its poses here.
+/// The poses of a chain of N joints (senses `sign`) on placements without rotation, from the
+/// summed joint angles: body i's angle is `theta_i = sum of sign_j q_j` up to i (a prismatic
+/// joint's sense is 0: it keeps its parent's angle), so the rotations come from one block of
+/// sines and cosines and no body waits for its parent's rotation product. `slides` gives the
+/// joint types when some joints may be prismatic (`None`: all revolute, and no test per body).
+/// Writes `x_up`, `x_world` (bodies 1..=N) with a new stamp, and the world poses into `xw` too
+/// (the caller's registers or stack, not a reload from `data`); `None` (nothing written but the
+/// stamp) when an angle is not finite or out of the sine kernel's range. The short-chain
+/// kernels of CRBA and of the forward dynamics and [`forward_kinematics`] on short chains form
+/// their poses here.
 #[inline(always)]
 pub(crate) fn summed_chain_poses<const N: usize>(
     data: &mut Data,
+    slides: Option<&[JointType; N]>,
     sign: &[Real; N],
     q: &[Real; N],
     x_tree: &[Transform; N],
@@ -108,20 +120,55 @@ pub(crate) fn summed_chain_poses<const N: usize>(
     let x_up = data.x_up.get_mut(1..)?.first_chunk_mut::<N>()?;
     let mut prev = Transform::IDENTITY;
     for i in 0..N {
+        // a prismatic joint shifts its placement along its axis and keeps the parent's rotation
+        let axis = match slides.map(|j| j[i]) {
+            Some(JointType::Prismatic { axis }) => Some(axis),
+            _ => None,
+        };
+        let r = match axis {
+            Some(e) => [fma(q[i], e[0], x_tree[i].r[0]), fma(q[i], e[1], x_tree[i].r[1])],
+            None => x_tree[i].r,
+        };
         // the parent's origin added last: each body waits for one addition on its parent
-        let t = prev.inv_rotate(x_tree[i].r);
+        let t = prev.inv_rotate(r);
         let x = Transform { c: cw[i], s: sw[i], r: [prev.r[0] + t[0], prev.r[1] + t[1]] };
         // the joint's own rotation (by theta_i - theta_(i-1)) from the two bodies'
-        x_up[i] = Transform {
-            c: fma(x.c, prev.c, x.s * prev.s),
-            s: fma(x.s, prev.c, -(x.c * prev.s)),
-            r: x_tree[i].r,
+        x_up[i] = match axis {
+            Some(_) => Transform { c: 1.0, s: 0.0, r },
+            None => Transform { c: fma(x.c, prev.c, x.s * prev.s), s: fma(x.s, prev.c, -(x.c * prev.s)), r },
         };
         xw[i] = x;
         prev = x;
     }
     *data.x_world.get_mut(1..)?.first_chunk_mut::<N>()? = *xw;
     Some(())
+}
+
+/// The longest chain whose poses [`forward_kinematics`] takes from the summed angles.
+const SHORT_POSES: usize = 8;
+
+type PosesFn = fn(&Model, &mut Data, &[Real]) -> Option<()>;
+/// One instance per length N (index N - 1) of [`short_chain_poses`].
+const SHORT: [PosesFn; SHORT_POSES] = [
+    short_chain_poses::<1>,
+    short_chain_poses::<2>,
+    short_chain_poses::<3>,
+    short_chain_poses::<4>,
+    short_chain_poses::<5>,
+    short_chain_poses::<6>,
+    short_chain_poses::<7>,
+    short_chain_poses::<8>,
+];
+
+/// The poses of a short chain on placements without rotation (any joint types) by
+/// [`summed_chain_poses`]; `None` when an angle is out of the sine kernel's range.
+#[inline(never)]
+fn short_chain_poses<const N: usize>(model: &Model, data: &mut Data, q: &[Real]) -> Option<()> {
+    let joint: &[JointType; N] = model.joint_type.get(1..)?.first_chunk()?;
+    let x_tree: &[Transform; N] = model.x_tree.get(1..)?.first_chunk()?;
+    let sign: &[Real; N] = model.topology.signs.first_chunk()?;
+    let mut xw = [Transform::IDENTITY; N];
+    summed_chain_poses(data, Some(joint), sign, q.first_chunk()?, x_tree, &mut xw)
 }
 
 /// `data.sin_q`, `data.cos_q` for the joint variables from the model's first revolute one (the
@@ -227,4 +274,76 @@ pub fn frame_jacobian<'a>(model: &Model, data: &'a mut Data, frame: usize) -> &'
     body_point_jacobian(model, data, f.body, p, &mut jac);
     data.jacobian = jac;
     &data.jacobian
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::builder::{JointSpec, ModelBuilder};
+    use crate::spatial::Inertia;
+
+    /// A chain of `n` joints, prismatic (`slides`), counterclockwise and clockwise in turn, on
+    /// placements without rotation, or each turned by 0.3 rad with `turned`.
+    fn chain(n: usize, turned: bool) -> Model {
+        let mut b = ModelBuilder::new();
+        let mut parent = "world".to_string();
+        for k in 0..n {
+            let name = format!("b{k}");
+            let jn = format!("j{k}");
+            let joint = match k % 3 {
+                0 => JointSpec::prismatic(&jn, [0.6, -0.8]),
+                1 => JointSpec::revolute(&jn),
+                _ => JointSpec::revolute_cw(&jn),
+            };
+            let (x, y) = (0.2 + 0.1 * k as Real, 0.03 * k as Real - 0.05);
+            let joint = if turned { joint.at_pose(x, y, 0.3) } else { joint.at(x, y) };
+            b.add_body(&name, &parent, joint, Inertia::new(1.0, [0.1, 0.0], 0.02)).expect("valid");
+            parent = name;
+        }
+        b.build().expect("valid chain")
+    }
+
+    /// The poses of `forward_kinematics` against the composed poses of `poses`: up to
+    /// `SHORT_POSES` joints of an unrotated chain (prismatic joints included) they come from the
+    /// summed angles (one more rounding of an angle, so to 1e-14); a longer chain, a turned one
+    /// and an angle out of the sine kernel's range take `poses` itself (bit for bit); relative to
+    /// each entry's size, as a far prismatic joint shifts its body by 1e5.
+    #[test]
+    fn summed_poses_match_the_composed_poses() {
+        for n in 1..=SHORT_POSES + 1 {
+            for turned in [false, true] {
+                let model = chain(n, turned);
+                assert_eq!(model.topology().unrotated, !turned);
+                for far in [false, true] {
+                    let q: Vec<Real> = (0..n)
+                        .map(|k| {
+                            if far && k == n - 1 {
+                                2e5
+                            } else {
+                                0.7 * (k as Real + 1.0).sin() + 0.1 * k as Real
+                            }
+                        })
+                        .collect();
+                    let (mut fast, mut composed) = (Data::new(&model), Data::new(&model));
+                    forward_kinematics(&model, &mut fast, &q).expect("valid q");
+                    poses(&model, &mut composed, &q);
+                    // the far angle is out of the kernel's range unless the last joint is prismatic
+                    let summed = !turned && n <= SHORT_POSES && !(far && n % 3 != 1);
+                    let tol = if summed { 1e-14 } else { 0.0 };
+                    for i in 1..=n {
+                        for (what, a, b) in [
+                            ("x_world", fast.x_world[i], composed.x_world[i]),
+                            ("x_up", fast.x_up[i], composed.x_up[i]),
+                        ] {
+                            // relative to the entry (a far prismatic joint's shift is 1e5)
+                            let d = [(a.c, b.c), (a.s, b.s), (a.r[0], b.r[0]), (a.r[1], b.r[1])];
+                            let err =
+                                d.iter().fold(0.0, |m: Real, (x, y)| m.max((x - y).abs() / y.abs().max(1.0)));
+                            assert!(err <= tol, "n {n} turned {turned} far {far} body {i} {what}: {err:e}");
+                        }
+                    }
+                }
+            }
+        }
+    }
 }

@@ -106,7 +106,7 @@ fn forward_dynamics<const N: usize>(
         return None;
     }
     let mut xw = [Transform::IDENTITY; N];
-    summed_chain_poses(data, sign, q, x_tree, &mut xw)?;
+    summed_chain_poses(data, None, sign, q, x_tree, &mut xw)?;
     let c = chain_composites(inertia, &xw);
     // H+ (every sigma = 1), as `ltdl`'s fixed-size factorisation reads it: h[k][r] = H+_kr
     // for r <= k
