@@ -2,12 +2,13 @@
 //! gains, feed-forward, eq. 26, the y3 PD law, eqs. 42-43 torques) for the paper's triple
 //! pendulum and upright point-mass chains of 6, 12 and 24 links, and the whole section-5
 //! scenario (18 s at 1 kHz, RK4, no file writes) with the controller at every RK4 stage, with
-//! the controller at 1 kHz under zero-order hold, and with the y2o comparison run.
+//! the controller at 1 kHz under zero-order hold (keeping the whole trace, and keeping only the
+//! summary as an experiment sweep does), and with the y2o comparison run.
 //!
 //! Run: `cargo bench --bench experiments` (add `-- scenario` to filter).
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use planar::balance::experiment::{Experiment, ExperimentSpec};
+use planar::balance::experiment::{Experiment, ExperimentSpec, TraceStore};
 use planar::balance::{BalanceSystem, Controller, Mapping, Reference, Settings, Y1Dot};
 use planar::multibody::{Model, models};
 use std::hint::black_box;
@@ -68,6 +69,14 @@ fn scenario(c: &mut Criterion) {
     g.bench_function("section5_18s_rk4_control_1kHz_zoh", |b| {
         b.iter(|| {
             let mut e = Experiment::new(zoh.clone()).unwrap();
+            e.run();
+            black_box(e.state().0[1])
+        })
+    });
+    // what `planar atlas` runs per sweep point: the summary only, no trace kept in memory
+    g.bench_function("section5_18s_rk4_control_1kHz_zoh_summary_only", |b| {
+        b.iter(|| {
+            let mut e = Experiment::with_store(zoh.clone(), TraceStore::None).unwrap();
             e.run();
             black_box(e.state().0[1])
         })
