@@ -36,9 +36,10 @@
 //! every column in vector lanes, and the 3n columns are solved with H by the ABA's inward and
 //! outward passes on the articulated inertias it left (RBDA table 7.1 with no velocity, gravity
 //! or external force), in world coordinates, where nothing is transformed between bodies: O(n)
-//! per column, O(n^2) in all ([`aba_derivatives`]). Each body's step loads its joint's data once
-//! and runs over all 3n columns; the identity's columns skip the bodies numbered above their own
-//! in the inward pass, where they are zero. The first 2n columns are transposed back four by four
+//! per column, O(n^2) in all ([`aba_derivatives`]). In a tree each body's step loads its joint's
+//! data once and runs over all 3n columns; in a chain each group of columns runs over all bodies
+//! with its forces and accelerations in registers; the identity's columns skip the bodies
+//! numbered above their own in the inward pass, where they are zero. The first 2n columns are transposed back four by four
 //! into `[d qdd / d q, d qdd / d qd]`; H^-1, symmetric, is read from the rows as they are. A chain
 //! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with the LTDL factor
 //! of H that the kernel formed for the accelerations instead, four columns at a time in lanes
@@ -484,12 +485,14 @@ pub struct AbaDerivatives {
     /// four lanes holding row k of `[-d tau / d q, -d tau / d qd, I]` before the solves and of
     /// `[d qdd / d q, d qdd / d qd, H^-1]` after them, padded with zeros.
     rows: Vec<f64x4>,
-    /// Per body (per [`work_slot`]), three rows of `width` vectors: the articulated forces of
+    /// Per body of a tree, three rows of `width` vectors: the articulated forces of
     /// the inward pass, then the accelerations of the outward pass, component by component.
     work: Vec<f64x4>,
     /// Per body, the articulated `U_i` in world coordinates: formed by the solves' inward pass
     /// and read again by their outward pass.
     u_world: Vec<Force>,
+    /// Per body of a chain, its data for [`chain_solve`] (empty for a tree).
+    chain_lanes: Vec<ChainLanes>,
     /// Vectors per row: the 3n columns in lanes of 4, rounded up.
     width: usize,
 }
@@ -504,8 +507,9 @@ impl AbaDerivatives {
             dqdd: DMatrix::zeros(n, 2 * n),
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
-            work: vec![f64x4::ZERO; 3 * if model.is_chain() { 3 } else { model.nb } * width],
+            work: vec![f64x4::ZERO; if model.is_chain() { 0 } else { 3 * model.nb * width }],
             u_world: vec![Force::ZERO; model.nb],
+            chain_lanes: vec![ChainLanes::ZERO; if model.is_chain() { model.nb } else { 0 }],
             width,
         }
     }
@@ -594,12 +598,13 @@ pub fn aba_derivatives(
             }
         }
     } else {
-        // chain or tree decided once here, for the solves' work slots
+        // chain or tree decided once here: a chain's solves keep each group's forces and
+        // accelerations in registers, a tree's pass them between bodies in the work rows
         let (s, rows, work, u) = (&out.passes.s, &mut out.rows, &mut out.work, &mut out.u_world);
         if model.is_chain() {
-            articulated_solve::<true>(model, data, s, w, rows, work, u);
+            chain_solve(model, data, s, w, rows, &mut out.chain_lanes);
         } else {
-            articulated_solve::<false>(model, data, s, w, rows, work, u);
+            articulated_solve(model, data, s, w, rows, work, u);
         }
     }
     // the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`, four columns
@@ -648,9 +653,9 @@ pub fn aba_derivatives(
 /// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
 /// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
 /// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero). `u_world` holds each
-/// body's `U_i` in world coordinates between the two passes. `CHAIN` is [`Model::is_chain`],
-/// decided once by the caller, for the work rows' slots.
-fn articulated_solve<const CHAIN: bool>(
+/// body's `U_i` in world coordinates between the two passes. A chain's solves go by
+/// [`chain_solve`] instead.
+fn articulated_solve(
     model: &Model,
     data: &Data,
     s_world: &[Motion],
@@ -665,7 +670,6 @@ fn articulated_solve<const CHAIN: bool>(
     let (x_world, u_vec, d_inv, s_world) =
         (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
     let (b, u_world) = (&mut b[..n * w], &mut u_world[..nb]);
-    let slot = |i: usize| work_slot(CHAIN, i);
     // the groups holding a column of the first 2n
     let dense = (2 * n).div_ceil(4);
     for i in (1..nb).rev() {
@@ -676,18 +680,18 @@ fn articulated_solve<const CHAIN: bool>(
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
         if children[i].is_empty() {
-            work[3 * w * slot(i)..][..3 * w].fill(f64x4::ZERO);
+            work[3 * w * i..][..3 * w].fill(f64x4::ZERO);
         }
         let bi = &mut b[(i - 1) * w..i * w];
         if up == 0 {
-            let (pn, rest) = work[3 * w * slot(i)..][..3 * w].split_at(w);
+            let (pn, rest) = work[3 * w * i..][..3 * w].split_at(w);
             let (px, py) = rest.split_at(w);
             for v in (0..dense).chain(skip..w) {
                 bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
             }
             continue;
         }
-        let (p, q) = two_slots(work, w, slot(i), slot(up));
+        let (p, q) = two_slots(work, w, i, up);
         let (pn, rest) = p.split_at(w);
         let (px, py) = rest.split_at(w);
         let (qn, rest) = q.split_at_mut(w);
@@ -704,7 +708,7 @@ fn articulated_solve<const CHAIN: bool>(
     }
     for i in 1..nb {
         let (up, k) = (parent[i], Lanes::of(&s_world[i], &u_world[i], d_inv[i]));
-        let (a, o) = two_slots(work, w, slot(up), slot(i));
+        let (a, o) = two_slots(work, w, up, i);
         let (an, rest) = a.split_at(w);
         let (ax, ay) = rest.split_at(w);
         let (on, rest) = o.split_at_mut(w);
@@ -713,12 +717,102 @@ fn articulated_solve<const CHAIN: bool>(
     }
 }
 
-/// Body i's slot of [`articulated_solve`]'s work rows: its own in a tree; in a chain (`chain`),
-/// where a body's rows are read only by its neighbours, two alternating slots after the root's
-/// (which stays zero), so that the rows stay in the nearest cache.
-#[inline(always)]
-fn work_slot(chain: bool, i: usize) -> usize {
-    if chain && i > 0 { 1 + i % 2 } else { i }
+/// [`articulated_solve`] for a chain, three groups of lanes at a time: per group the inward
+/// pass carries `p_i` from body to body and the outward pass `a_i`, both in registers, and each
+/// body's row holds `u_i / D_i` between the passes (which spares the outward pass a product).
+/// The groups of identity columns start their inward pass at the highest body with a nonzero
+/// entry in them. `lanes` receives each body's joint data, splat into lanes once.
+fn chain_solve(
+    model: &Model,
+    data: &Data,
+    s_world: &[Motion],
+    width: usize,
+    b: &mut [f64x4],
+    lanes: &mut [ChainLanes],
+) {
+    let (nb, w) = (model.nb, width);
+    let n = nb - 1;
+    let (x_world, u_vec, d_inv, s_world) =
+        (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
+    let (b, lanes) = (&mut b[..n * w], &mut lanes[..nb]);
+    for i in 1..nb {
+        let u = x_world[i].inv_apply_force(&u_vec[i]);
+        lanes[i] = ChainLanes::of(&s_world[i], &u, d_inv[i]);
+    }
+    // the highest body with a nonzero entry in the groups from v on (identity columns only
+    // from `dense` on: column 2n + k is zero below row k)
+    let dense = (2 * n).div_ceil(4);
+    let top = |v: usize, last: usize| if v < dense { n } else { (4 * last + 4 - 2 * n).min(n) };
+    let mut v = 0;
+    while v + 3 <= w {
+        chain_groups::<3>(lanes, b, w, v, top(v, v + 2));
+        v += 3;
+    }
+    match w - v {
+        2 => chain_groups::<2>(lanes, b, w, v, top(v, v + 1)),
+        1 => chain_groups::<1>(lanes, b, w, v, top(v, v)),
+        _ => {}
+    }
+}
+
+/// [`chain_solve`] on the groups `v..v + G` of every row, whose entries are zero above body
+/// `top`: inward `k_i = (b_i - S_i^T p_i) / D_i`, `p_{i-1} = p_i + U_i k_i`, then outward
+/// `x_i = k_i - (U_i / D_i)^T a_{i-1}`, `a_i = a_{i-1} + S_i x_i`.
+fn chain_groups<const G: usize>(lanes: &[ChainLanes], b: &mut [f64x4], w: usize, v: usize, top: usize) {
+    let lanes_in = &lanes[..=top];
+    let mut p = [[f64x4::ZERO; 3]; G];
+    for i in (1..=top).rev() {
+        let l = &lanes_in[i];
+        let bi = &mut b[(i - 1) * w + v..][..G];
+        for (bg, [pn, px, py]) in bi.iter_mut().zip(&mut p) {
+            let k =
+                l.sd[2].mul_neg_add(*py, l.sd[1].mul_neg_add(*px, l.sd[0].mul_neg_add(*pn, *bg * l.d_inv)));
+            *bg = k;
+            (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
+        }
+    }
+    let mut a = [[f64x4::ZERO; 3]; G];
+    for (i, l) in lanes.iter().enumerate().skip(1) {
+        let bi = &mut b[(i - 1) * w + v..][..G];
+        for (bg, [an, ax, ay]) in bi.iter_mut().zip(&mut a) {
+            let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
+            *bg = x;
+            (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
+        }
+    }
+}
+
+/// One body's data for [`chain_solve`] in world coordinates, each in all four lanes: `S`,
+/// `S / D`, `U`, `U / D` and `1 / D`.
+#[derive(Clone, Copy, Debug)]
+struct ChainLanes {
+    s: [f64x4; 3],
+    sd: [f64x4; 3],
+    u: [f64x4; 3],
+    ud: [f64x4; 3],
+    d_inv: f64x4,
+}
+
+impl ChainLanes {
+    const ZERO: ChainLanes = ChainLanes {
+        s: [f64x4::ZERO; 3],
+        sd: [f64x4::ZERO; 3],
+        u: [f64x4::ZERO; 3],
+        ud: [f64x4::ZERO; 3],
+        d_inv: f64x4::ZERO,
+    };
+
+    #[inline(always)]
+    fn of(s: &Motion, u: &Force, d_inv: Real) -> Self {
+        let splat = f64x4::splat;
+        ChainLanes {
+            s: [splat(s.w), splat(s.vx), splat(s.vy)],
+            sd: [splat(s.w * d_inv), splat(s.vx * d_inv), splat(s.vy * d_inv)],
+            u: [splat(u.n), splat(u.fx), splat(u.fy)],
+            ud: [splat(u.n * d_inv), splat(u.fx * d_inv), splat(u.fy * d_inv)],
+            d_inv: splat(d_inv),
+        }
+    }
 }
 
 /// Slots `from` (read) and `to` (written) of the work rows, three rows of `w` each (`from !=
