@@ -287,8 +287,15 @@ fn derivatives_unchecked(
     let (n, nb) = (model.nv(), model.nb);
     let depth: usize = model.topology.depth[1..nb].iter().sum();
     let by_subtree = depth > 5 * n && (1..nb).all(|j| model.topology.subtree_contiguous[j]);
-    world_passes(model, data, out, (body_motion, qd, qdd), f_ext, by_subtree);
-    entries(model, out, sink, by_subtree);
+    // world external forces or not decided once here: without them `F^ext` and `e` are zero
+    let motion = (body_motion, qd, qdd);
+    if let ExternalForces::World(_) = f_ext {
+        world_passes::<true>(model, data, out, motion, f_ext, by_subtree);
+        entries::<true>(model, out, sink, by_subtree);
+    } else {
+        world_passes::<false>(model, data, out, motion, f_ext, by_subtree);
+        entries::<false>(model, out, sink, by_subtree);
+    }
 }
 
 /// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
@@ -304,8 +311,10 @@ fn beta(inertia: &Inertia, v: &Motion) -> Force {
 /// and accelerations (with `body_motion` those in `data`, turned; otherwise outward from the
 /// rates `qd`, `qdd`: `v_i = v_p + S_i qd_i`, `a_i = a_p + S_i qdd_i + v_p x S_i qd_i`, gravity
 /// as the base's acceleration), and the joint forces `F_i` summed in world coordinates over each
-/// subtree, `I_k a_k + v_k x* I_k v_k` less the external force per body.
-fn world_passes(
+/// subtree, `I_k a_k + v_k x* I_k v_k` less the external force per body. `WORLD` says whether
+/// `f_ext` is given in world coordinates; otherwise `F^ext` and `e` are zero, and neither is
+/// formed nor stored.
+fn world_passes<const WORLD: bool>(
     model: &Model,
     data: &Data,
     out: &mut Passes,
@@ -339,26 +348,44 @@ fn world_passes(
         a_all[i] = a;
         i_c[i] = ic;
         beta_c[i] = beta(&ic, &v);
-        let (fe, fe_all) = match f_ext {
-            ExternalForces::World(fe) => (fe[i - 1], fe[i - 1]),
-            ExternalForces::Body(fe) => (Force::ZERO, x.inv_apply_force(&fe[i - 1])),
-            ExternalForces::None => (Force::ZERO, Force::ZERO),
+        let f = ic.mul_motion(&a) + v.cross_force(&ic.mul_motion(&v));
+        f_joint[i] = match f_ext {
+            ExternalForces::World(fe) => {
+                f_ext_c[i] = fe[i - 1];
+                f - fe[i - 1]
+            }
+            ExternalForces::Body(fe) => f - x.inv_apply_force(&fe[i - 1]),
+            ExternalForces::None => f,
         };
-        f_ext_c[i] = fe;
-        f_joint[i] = ic.mul_motion(&a) + v.cross_force(&ic.mul_motion(&v)) - fe_all;
     }
     let (f_s_all, b_all, e_all) = (&mut out.f_s[..nb], &mut out.b[..nb], &mut out.e[..nb]);
     let (phi_all, omega_all) = (&mut out.phi[..nb], &mut out.omega[..nb]);
-    let (psi_all, gamma_all, rows) = (&mut out.psi[..nb], &mut out.gamma[..nb], &mut out.rows[..ROWS * nb]);
+    let (psi_all, gamma_all) = (&mut out.psi[..nb], &mut out.gamma[..nb]);
+    // the component rows cut apart, each of length nb (no bounds checks in the loop)
+    let mut rest = &mut out.rows[..ROWS * nb];
+    let rows: [&mut [Real]; ROWS] = std::array::from_fn(|_| {
+        let (row, tail) = std::mem::take(&mut rest).split_at_mut(nb);
+        rest = tail;
+        row
+    });
     for i in (1..nb).rev() {
         let p = parent[i];
-        let (s, ic, bc, fe) = (s_all[i], i_c[i], beta_c[i], f_ext_c[i]);
+        let (s, ic, bc) = (s_all[i], i_c[i], beta_c[i]);
         let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (v_all[p], a_all[p]) };
         let psi = s.cross_motion(&w);
         let gamma = s.cross_motion(&alpha) - psi.cross_motion(&w);
         let f = f_joint[i];
-        let (f_s, b, e) = (ic.mul_motion(&s), s.dot(&bc), s.cross_force(&fe));
-        let phi = s.cross_force(&(f + fe)) - ic.mul_motion(&gamma);
+        let (f_s, b) = (ic.mul_motion(&s), s.dot(&bc));
+        let (e, f_all) = if WORLD {
+            let fe = f_ext_c[i];
+            if p != 0 {
+                f_ext_c[p] += fe;
+            }
+            (s.cross_force(&fe), f + fe)
+        } else {
+            (Force::ZERO, f)
+        };
+        let phi = s.cross_force(&f_all) - ic.mul_motion(&gamma);
         let omega = bc * s.w - ic.mul_motion(&psi) * 2.0;
         (psi_all[i], gamma_all[i]) = (psi, gamma);
         // per body for the ancestor walk, or by component for the subtree loops
@@ -366,16 +393,18 @@ fn world_passes(
             let comps = [
                 e.n, e.fx, e.fy, f_s.n, f_s.fx, f_s.fy, b, phi.n, phi.fx, phi.fy, omega.n, omega.fx, omega.fy,
             ];
-            for (k, v) in comps.into_iter().enumerate() {
-                rows[k * nb + i] = v;
+            for k in if WORLD { 0 } else { 3 }..ROWS {
+                rows[k][i] = comps[k];
             }
         } else {
-            (f_s_all[i], b_all[i], e_all[i], phi_all[i], omega_all[i]) = (f_s, b, e, phi, omega);
+            (f_s_all[i], b_all[i], phi_all[i], omega_all[i]) = (f_s, b, phi, omega);
+            if WORLD {
+                e_all[i] = e;
+            }
         }
         if p != 0 {
             i_c[p] += ic;
             beta_c[p] += bc;
-            f_ext_c[p] += fe;
             f_joint[p] += f;
         }
     }
@@ -383,32 +412,35 @@ fn world_passes(
 
 /// Step 3 of the module documentation into `sink`: each body i with itself and its ancestors j
 /// (local slices: the per-body vectors are read without bounds checks); by subtrees in vector
-/// lanes when every subtree is numbered consecutively and they are deep.
-fn entries(model: &Model, out: &Passes, mut sink: impl Sink, by_subtree: bool) {
+/// lanes when every subtree is numbered consecutively and they are deep; `WORLD` as in
+/// [`world_passes`] (without it the `e` terms are zero and not read).
+fn entries<const WORLD: bool>(model: &Model, out: &Passes, mut sink: impl Sink, by_subtree: bool) {
     let nb = model.nb;
     // a chain writes every entry; a tree leaves zeros where neither body is above the other
     if !model.is_chain() {
         sink.clear();
     }
     if by_subtree {
-        entries_by_subtree(model, out, sink);
+        entries_by_subtree::<WORLD>(model, out, sink);
         return;
     }
     let (s, psi, gamma, parent) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb], &model.parent[..nb]);
     let (f_s, b, e, phi, omega) =
         (&out.f_s[..nb], &out.b[..nb], &out.e[..nb], &out.phi[..nb], &out.omega[..nb]);
     for i in 1..nb {
-        let (f_s, b, e, phi, omega) = (f_s[i], b[i], e[i], phi[i], omega[i]);
+        let (f_s, b, phi, omega) = (f_s[i], b[i], phi[i], omega[i]);
+        let e = if WORLD { e[i] } else { Force::ZERO };
+        let tau_q = |sj: Motion, gj: Motion| if WORLD { -sj.dot(&e) - gj.dot(&f_s) } else { -gj.dot(&f_s) };
         let r = i - 1;
         // j = i: the diagonal
         let (sj, pj, gj) = (s[i], psi[i], gamma[i]);
-        sink.put(r, r, -sj.dot(&e) - gj.dot(&f_s), b * sj.w - 2.0 * pj.dot(&f_s));
+        sink.put(r, r, tau_q(sj, gj), b * sj.w - 2.0 * pj.dot(&f_s));
         let mut j = parent[i];
         while j != 0 {
             let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
             let c = j - 1;
             // row i, column j (i in the subtree of j), and row j, column i (j above i)
-            sink.put(r, c, -sj.dot(&e) - gj.dot(&f_s), b * sj.w - 2.0 * pj.dot(&f_s));
+            sink.put(r, c, tau_q(sj, gj), b * sj.w - 2.0 * pj.dot(&f_s));
             sink.put(c, r, sj.dot(&phi), sj.dot(&omega));
             j = parent[j];
         }
@@ -418,7 +450,7 @@ fn entries(model: &Model, out: &Passes, mut sink: impl Sink, by_subtree: bool) {
 /// [`entries`] for a tree whose every subtree `j..end` is numbered consecutively: per body j,
 /// column j's entries of its subtree's rows (`i >= j`) and row j's entries of its proper
 /// descendants' columns, four bodies at a time in vector lanes.
-fn entries_by_subtree(model: &Model, out: &Passes, mut sink: impl Sink) {
+fn entries_by_subtree<const WORLD: bool>(model: &Model, out: &Passes, mut sink: impl Sink) {
     let nb = model.nb;
     let (s, psi, gamma) = (&out.s[..nb], &out.psi[..nb], &out.gamma[..nb]);
     let row = |k: usize| &out.rows[k * nb..(k + 1) * nb];
@@ -447,14 +479,18 @@ fn entries_by_subtree(model: &Model, out: &Passes, mut sink: impl Sink) {
         for k in 0..quads {
             let v = f64x4::from;
             let (f0, f1, f2) = (v(f0[k]), v(f1[k]), v(f2[k]));
-            let se = sy.mul_add(v(e2[k]), sx.mul_add(v(e1[k]), sw * v(e0[k])));
-            let q = -gy.mul_add(f2, gx.mul_add(f1, gw.mul_add(f0, se)));
+            let q = if WORLD {
+                let se = sy.mul_add(v(e2[k]), sx.mul_add(v(e1[k]), sw * v(e0[k])));
+                -gy.mul_add(f2, gx.mul_add(f1, gw.mul_add(f0, se)))
+            } else {
+                -gy.mul_add(f2, gx.mul_add(f1, gw * f0))
+            };
             let pf = py.mul_add(f2, px.mul_add(f1, pw * f0));
             let qd = sw.mul_add(v(b4[k]), f64x4::splat(-2.0) * pf);
             sink.put_column4(j - 1 + 4 * k, c, q, qd);
         }
         for i in j + 4 * quads..end {
-            let q = -(dot1(sj, &e, i) + dot1(gj, &f_s, i));
+            let q = if WORLD { -(dot1(sj, &e, i) + dot1(gj, &f_s, i)) } else { -dot1(gj, &f_s, i) };
             sink.put(i - 1, c, q, fma(sj.w, b[i], -2.0 * dot1(pj, &f_s, i)));
         }
         // j a proper ancestor of i: row j, column i
