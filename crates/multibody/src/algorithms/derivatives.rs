@@ -688,8 +688,9 @@ pub fn aba_derivatives(
 /// have a zero `p_i` and `u_i` at every body numbered above the column's own (a parent's number
 /// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
 /// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
-/// `p` first, so nothing is cleared beforehand (a leaf's `p` is zero). `u_world` holds each
-/// body's `U_i` in world coordinates between the two passes. A chain's solves go by
+/// `p` first, so nothing is cleared beforehand (a leaf reads no `p` and stores no
+/// accelerations). Each body's row holds `u_i / D_i` and `u_world` its `U_i` in world
+/// coordinates between the two passes. A chain's solves go by
 /// [`chain_solve`] instead.
 fn articulated_solve(
     model: &Model,
@@ -715,15 +716,14 @@ fn articulated_solve(
         let (up, k) = (parent[i], Lanes::of(&s_world[i], &u, d_inv[i]));
         // groups dense..skip hold only identity columns of joints numbered below i - 1
         let skip = ((2 * n + i - 1) / 4).max(dense);
-        if children[i].is_empty() {
-            work[3 * w * i..][..3 * w].fill(f64x4::ZERO);
-        }
+        let leaf = children[i].is_empty();
         let bi = &mut b[(i - 1) * w..i * w];
         if up == 0 {
             let (pn, rest) = work[3 * w * i..][..3 * w].split_at(w);
             let (px, py) = rest.split_at(w);
             for v in (0..dense).chain(skip..w) {
-                bi[v] = k.u(bi[v], pn[v], px[v], py[v]);
+                let u = if leaf { bi[v] } else { k.u(bi[v], pn[v], px[v], py[v]) };
+                bi[v] = u * k.d_inv;
             }
             continue;
         }
@@ -737,9 +737,13 @@ fn articulated_solve(
             for q in [&mut *qn, &mut *qx, &mut *qy] {
                 q[dense..skip].fill(f64x4::ZERO);
             }
-            inward::<true>(&k, bi, [pn, px, py], [qn, qx, qy], dense, skip);
-        } else {
-            inward::<false>(&k, bi, [pn, px, py], [qn, qx, qy], dense, skip);
+        }
+        let (p, q) = ([pn, px, py], [qn, qx, qy]);
+        match (first, leaf) {
+            (true, true) => inward::<true, true>(&k, bi, p, q, dense, skip),
+            (true, false) => inward::<true, false>(&k, bi, p, q, dense, skip),
+            (false, true) => inward::<false, true>(&k, bi, p, q, dense, skip),
+            (false, false) => inward::<false, false>(&k, bi, p, q, dense, skip),
         }
     }
     for i in 1..nb {
@@ -749,7 +753,12 @@ fn articulated_solve(
         let (ax, ay) = rest.split_at(w);
         let (on, rest) = o.split_at_mut(w);
         let (ox, oy) = rest.split_at_mut(w);
-        outward(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
+        // a leaf's accelerations are read by no other body
+        if children[i].is_empty() {
+            outward::<false>(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
+        } else {
+            outward::<true>(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
+        }
     }
 }
 
@@ -894,10 +903,10 @@ impl Lanes {
 }
 
 /// The inward step of [`articulated_solve`] at one body over the groups `0..dense` and
-/// `skip..`: `b <- u`, and its parent's `q <- (or +=) p + U u / D`; the parent's first writer
-/// assigns.
+/// `skip..`: `b <- u / D`, and its parent's `q <- (or +=) p + U u / D`; the parent's first writer
+/// assigns, and a leaf (`LEAF`) has no `p` to read.
 #[inline(always)]
-fn inward<const FIRST: bool>(
+fn inward<const FIRST: bool, const LEAF: bool>(
     k: &Lanes,
     b: &mut [f64x4],
     [pn, px, py]: [&[f64x4]; 3],
@@ -909,11 +918,16 @@ fn inward<const FIRST: bool>(
     let (pn, px, py, qn, qx, qy) = (&pn[..w], &px[..w], &py[..w], &mut qn[..w], &mut qx[..w], &mut qy[..w]);
     let ([un, ux, uy], di) = (k.u, k.d_inv);
     let mut step = |v: usize| {
-        let (pn, px, py) = (pn[v], px[v], py[v]);
-        let ui = k.u(b[v], pn, px, py);
-        b[v] = ui;
-        let k = ui * di;
-        let (f_n, fx, fy) = (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py));
+        let (f_n, fx, fy) = if LEAF {
+            let k = b[v] * di;
+            b[v] = k;
+            (un * k, ux * k, uy * k)
+        } else {
+            let (pn, px, py) = (pn[v], px[v], py[v]);
+            let k = k.u(b[v], pn, px, py) * di;
+            b[v] = k;
+            (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py))
+        };
         if FIRST {
             (qn[v], qx[v], qy[v]) = (f_n, fx, fy);
         } else {
@@ -925,17 +939,24 @@ fn inward<const FIRST: bool>(
 }
 
 /// The outward step of [`articulated_solve`] at one body: `b <- x = u / D - (U / D)^T a_p`, and
-/// the body's `a = a_p + S x`.
+/// with `STORE` the body's `a = a_p + S x`.
 #[inline(always)]
-fn outward(k: &Lanes, b: &mut [f64x4], [an, ax, ay]: [&[f64x4]; 3], [on, ox, oy]: [&mut [f64x4]; 3]) {
+fn outward<const STORE: bool>(
+    k: &Lanes,
+    b: &mut [f64x4],
+    [an, ax, ay]: [&[f64x4]; 3],
+    [on, ox, oy]: [&mut [f64x4]; 3],
+) {
     let w = b.len();
     let (an, ax, ay, on, ox, oy) = (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
-    let ([un, ux, uy], [sn, sx, sy], di) = (k.ud, k.s, k.d_inv);
+    let ([un, ux, uy], [sn, sx, sy]) = (k.ud, k.s);
     for v in 0..w {
         let (an, ax, ay) = (an[v], ax[v], ay[v]);
-        let xi = uy.mul_neg_add(ay, ux.mul_neg_add(ax, un.mul_neg_add(an, b[v] * di)));
+        let xi = uy.mul_neg_add(ay, ux.mul_neg_add(ax, un.mul_neg_add(an, b[v])));
         b[v] = xi;
-        (on[v], ox[v], oy[v]) = (sn.mul_add(xi, an), sx.mul_add(xi, ax), sy.mul_add(xi, ay));
+        if STORE {
+            (on[v], ox[v], oy[v]) = (sn.mul_add(xi, an), sx.mul_add(xi, ax), sy.mul_add(xi, ay));
+        }
     }
 }
 
