@@ -621,6 +621,8 @@ pub fn aba_derivatives(
         eye.fill(0.0);
         eye[k] = 1.0;
     }
+    // the groups of columns that the solves wrote into `[d qdd / d q, d qdd / d qd]` themselves
+    let mut done = 0;
     if factored {
         // the 3n columns solved with the kernel's factor of H, four at a time in lanes
         let mut b = [f64x4::ZERO; 7];
@@ -638,17 +640,24 @@ pub fn aba_derivatives(
         // accelerations in registers, a tree's pass them between bodies in the work rows
         let (s, rows, work, u) = (&out.passes.s, &mut out.rows, &mut out.work, &mut out.u_world);
         if model.is_chain() {
-            chain_solve(model, data, s, w, rows, &mut out.chain_lanes);
+            let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
+            done = chain_solve(model, data, s, w, rows, &mut out.chain_lanes, dst);
         } else {
             articulated_solve(model, data, s, w, rows, work, u);
         }
     }
-    // the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`, four columns
-    // and four rows at a time (each group of lanes is four consecutive columns there)
-    let rows = &out.rows[..n * w];
-    let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
+    // the rest of the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`
+    transpose_back(&out.rows[..n * w], w, n, &mut out.dqdd.as_mut_slice()[4 * done * n..2 * n * n], done);
+    Ok(())
+}
+
+/// The groups of lanes `from..` of the first 2n columns in the solved rows `rows` (`w` vectors
+/// each) transposed back into `dst`, their columns of `[d qdd / d q, d qdd / d qd]`
+/// (column-major, n rows), four columns and four rows at a time (each group of lanes is four
+/// consecutive columns there).
+fn transpose_back(rows: &[f64x4], w: usize, n: usize, dst: &mut [Real], from: usize) {
     let quads = n / 4;
-    for (v, cols) in dst.chunks_mut(4 * n).enumerate() {
+    for (v, cols) in (from..).zip(dst.chunks_mut(4 * n)) {
         if cols.len() < 4 * n {
             // a last group of two columns (2n not a multiple of four)
             for (l, col) in cols.chunks_exact_mut(n).enumerate() {
@@ -672,7 +681,6 @@ pub fn aba_derivatives(
             (cols[k], cols[n + k], cols[2 * n + k], cols[3 * n + k]) = (x[0], x[1], x[2], x[3]);
         }
     }
-    Ok(())
 }
 
 /// `B <- H^-1 B` for the rows `b` (row k: joint variable k's entries of every right-hand side,
@@ -766,7 +774,10 @@ fn articulated_solve(
 /// pass carries `p_i` from body to body and the outward pass `a_i`, both in registers, and each
 /// body's row holds `u_i / D_i` between the passes (which spares the outward pass a product).
 /// The groups of identity columns start their inward pass at the highest body with a nonzero
-/// entry in them. `lanes` receives each body's joint data, splat into lanes once.
+/// entry in them. `lanes` receives each body's joint data, splat into lanes once. The blocks of
+/// groups that hold only columns of the first 2n write their results straight into `dst`
+/// (`[d qdd / d q, d qdd / d qd]`, column-major) instead of the rows; returns how many groups
+/// these are.
 fn chain_solve(
     model: &Model,
     data: &Data,
@@ -774,7 +785,8 @@ fn chain_solve(
     width: usize,
     b: &mut [f64x4],
     lanes: &mut [ChainLanes],
-) {
+    dst: &mut [Real],
+) -> usize {
     let (nb, w) = (model.nb, width);
     let n = nb - 1;
     let (x_world, u_vec, d_inv, s_world) =
@@ -789,21 +801,36 @@ fn chain_solve(
     let dense = (2 * n).div_ceil(4);
     let top = |v: usize, last: usize| if v < dense { n } else { (4 * last + 4 - 2 * n).min(n) };
     let mut v = 0;
+    while v + 3 <= n / 2 {
+        let cols = &mut dst[4 * v * n..][..12 * n];
+        chain_groups::<3, true>(lanes, b, w, v, n, cols);
+        v += 3;
+    }
+    let done = v;
     while v + 3 <= w {
-        chain_groups::<3>(lanes, b, w, v, top(v, v + 2));
+        chain_groups::<3, false>(lanes, b, w, v, top(v, v + 2), &mut []);
         v += 3;
     }
     match w - v {
-        2 => chain_groups::<2>(lanes, b, w, v, top(v, v + 1)),
-        1 => chain_groups::<1>(lanes, b, w, v, top(v, v)),
+        2 => chain_groups::<2, false>(lanes, b, w, v, top(v, v + 1), &mut []),
+        1 => chain_groups::<1, false>(lanes, b, w, v, top(v, v), &mut []),
         _ => {}
     }
+    done
 }
 
 /// [`chain_solve`] on the groups `v..v + G` of every row, whose entries are zero above body
 /// `top`: inward `k_i = (b_i - S_i^T p_i) / D_i`, `p_{i-1} = p_i + U_i k_i`, then outward
-/// `x_i = k_i - (U_i / D_i)^T a_{i-1}`, `a_i = a_{i-1} + S_i x_i`.
-fn chain_groups<const G: usize>(lanes: &[ChainLanes], b: &mut [f64x4], w: usize, v: usize, top: usize) {
+/// `x_i = k_i - (U_i / D_i)^T a_{i-1}`, `a_i = a_{i-1} + S_i x_i`; with `OUT` the `x_i` go into
+/// `cols` (the groups' 4 G columns of n entries, consecutive) instead of the rows.
+fn chain_groups<const G: usize, const OUT: bool>(
+    lanes: &[ChainLanes],
+    b: &mut [f64x4],
+    w: usize,
+    v: usize,
+    top: usize,
+    cols: &mut [Real],
+) {
     let lanes_in = &lanes[..=top];
     let mut p = [[f64x4::ZERO; 3]; G];
     for i in (1..=top).rev() {
@@ -816,12 +843,27 @@ fn chain_groups<const G: usize>(lanes: &[ChainLanes], b: &mut [f64x4], w: usize,
             (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
         }
     }
+    // with `OUT`, the columns cut apart, each of length n (no bounds checks in the loop)
+    let n = if OUT { lanes.len() - 1 } else { 0 };
+    let mut rest = cols;
+    let mut cols: [[&mut [Real]; 4]; G] = std::array::from_fn(|_| {
+        std::array::from_fn(|_| {
+            let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
+            rest = tail;
+            col
+        })
+    });
     let mut a = [[f64x4::ZERO; 3]; G];
     for (i, l) in lanes.iter().enumerate().skip(1) {
         let bi = &mut b[(i - 1) * w + v..][..G];
-        for (bg, [an, ax, ay]) in bi.iter_mut().zip(&mut a) {
+        for ((bg, [an, ax, ay]), cg) in bi.iter_mut().zip(&mut a).zip(&mut cols) {
             let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
-            *bg = x;
+            if OUT {
+                let x = x.as_array();
+                (cg[0][i - 1], cg[1][i - 1], cg[2][i - 1], cg[3][i - 1]) = (x[0], x[1], x[2], x[3]);
+            } else {
+                *bg = x;
+            }
             (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
         }
     }
