@@ -5,7 +5,7 @@
 //!
 //! 1. poses and velocities; 2. sum over bodies. Cost: O(n).
 
-use crate::algorithms::kinematics::{poses, velocities};
+use crate::algorithms::kinematics::{poses_of, velocities};
 use crate::algorithms::momentum::com_unchecked;
 use crate::data::Data;
 use crate::error::{Result, check_vec};
@@ -16,7 +16,7 @@ use crate::spatial::Real;
 pub fn kinetic_energy(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -> Result<Real> {
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     velocities(model, data, qd);
     let mut t = 0.0;
     for i in 1..model.nb {
@@ -28,7 +28,7 @@ pub fn kinetic_energy(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -
 /// Potential energy in the model's gravity field, zero with the centre of mass at the origin.
 pub fn potential_energy(model: &Model, data: &mut Data, q: &[Real]) -> Result<Real> {
     check_vec("q", q, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     com_unchecked(model, data);
     let g = model.gravity;
     Ok(-data.mass * (g[0] * data.com[0] + g[1] * data.com[1]))

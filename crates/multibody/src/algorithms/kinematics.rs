@@ -5,7 +5,10 @@
 //! vectors of RBDA section 2.16:
 //!
 //! 1. `sin q`, `cos q` for all joints at once (one vectorised pass, `spatial::trig`);
-//!    `x_up[i] = X_J(q_i) x_tree[i]`, `x_world[i] = x_up[i] x_world[parent(i)]`;
+//!    `x_up[i] = X_J(q_i) x_tree[i]`, `x_world[i] = x_up[i] x_world[parent(i)]`; on a chain of
+//!    up to 8 joints on placements without rotation the world rotations come from the sines
+//!    and cosines of the summed angles instead ([`summed_chain_poses`]), and `x_up` from the
+//!    rotations of two neighbours;
 //! 2. `v_i = x_up[i] v_parent + S_i qd_i`;
 //! 3. `a_i = x_up[i] a_parent + S_i qdd_i + v_i x S_i qd_i`.
 //!
@@ -22,8 +25,15 @@ use nalgebra::DMatrix;
 /// them ([`crate::rnea_at_poses`], [`crate::crba_rows_at_poses`]).
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[Real]) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
-    // a short chain on placements without rotation from its summed angles (a balance
-    // controller's augmented chain, whose carriage is prismatic, at every control step)
+    poses_of(model, data, q);
+    Ok(data.current_poses())
+}
+
+/// The poses of the public entry points that start from q: a short chain on placements without
+/// rotation from its summed angles ([`summed_chain_poses`]; a balance controller's augmented
+/// chain, whose carriage is prismatic, at every control step), any other tree by [`poses`].
+#[inline]
+pub(crate) fn poses_of(model: &Model, data: &mut Data, q: &[Real]) {
     let t = &model.topology;
     let n = model.nv();
     let summed =
@@ -31,14 +41,13 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[Real]) -> Result<
     if !summed {
         poses(model, data, q);
     }
-    Ok(data.current_poses())
 }
 
 /// Poses and velocities: writes `x_up`, `x_world`, `v`.
 pub fn forward_kinematics_vel(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -> Result<Poses> {
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     velocities(model, data, qd);
     Ok(data.current_poses())
 }
@@ -54,7 +63,7 @@ pub fn forward_kinematics_acc(
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
     check_vec("qdd", qdd, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     data.v[0] = Motion::ZERO;
     data.a[0] = Motion::ZERO;
     for i in 1..model.nb {

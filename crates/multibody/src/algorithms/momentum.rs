@@ -10,7 +10,7 @@
 //!
 //! Cost: O(n).
 
-use crate::algorithms::kinematics::{poses, velocities};
+use crate::algorithms::kinematics::{poses_of, velocities};
 use crate::data::Data;
 use crate::error::{Result, check_vec};
 use crate::model::Model;
@@ -19,7 +19,7 @@ use crate::spatial::{Force, Inertia, Real};
 /// Total mass and centre of mass in world coordinates (into `data.mass`, `data.com`).
 pub fn center_of_mass(model: &Model, data: &mut Data, q: &[Real]) -> Result<[Real; 2]> {
     check_vec("q", q, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     com_unchecked(model, data);
     Ok(data.com)
 }
@@ -61,7 +61,7 @@ pub fn center_of_mass_velocity(
 pub fn momentum(model: &Model, data: &mut Data, q: &[Real], qd: &[Real]) -> Result<Force> {
     check_vec("q", q, model.nv())?;
     check_vec("qd", qd, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     velocities(model, data, qd);
     com_unchecked(model, data);
     Ok(momentum_unchecked(model, data))
@@ -86,7 +86,7 @@ pub fn angular_momentum_about(h: &Force, p: [Real; 2]) -> Real {
 /// Composite inertia of the whole system in world coordinates about the world origin.
 pub fn system_inertia_world(model: &Model, data: &mut Data, q: &[Real]) -> Result<Inertia> {
     check_vec("q", q, model.nv())?;
-    poses(model, data, q);
+    poses_of(model, data, q);
     let mut total = Inertia::ZERO;
     for i in 1..model.nb {
         total += model.inertia[i].transform_to_parent(&data.x_world[i]);
