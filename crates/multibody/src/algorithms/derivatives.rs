@@ -36,12 +36,13 @@
 //! every column in vector lanes, and the 3n columns are solved with H by the ABA's inward and
 //! outward passes on the articulated inertias it left (RBDA table 7.1 with no velocity, gravity
 //! or external force), in world coordinates, where nothing is transformed between bodies: O(n)
-//! per column, O(n^2) in all ([`aba_derivatives`]). In a tree each body's step loads its joint's
-//! data once and runs over all 3n columns; in a chain each group of columns runs over all bodies
-//! with its forces and accelerations in registers; the identity's columns skip the bodies
-//! numbered above their own in the inward pass, where they are zero. The first 2n columns are transposed back four by four
-//! into `[d qdd / d q, d qdd / d qd]`; H^-1, symmetric, is read from the rows as they are. A chain
-//! of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with the LTDL factor
+//! per column, O(n^2) in all ([`aba_derivatives`]). Three groups of four columns at a time run
+//! over all bodies, with their forces and accelerations in registers from a body to the next one
+//! numbered (through memory at a tree's other branches); in a chain the identity's columns skip
+//! the bodies numbered above their own in the inward pass, where they are zero. Of the first 2n
+//! columns, the blocks of twelve go straight into `[d qdd / d q, d qdd / d qd]` and the rest are
+//! transposed back into it four by four; H^-1, symmetric, is read from the rows as they are. A
+//! chain of fewer than 8 joints that `aba` gives to its fixed-size kernel solves with the LTDL factor
 //! of H that the kernel formed for the accelerations instead, four columns at a time in lanes
 //! (O(n^2) per column, cheaper than the passes at those sizes), with the world velocities and
 //! accelerations formed outward from the rates.
@@ -208,8 +209,10 @@ impl Sink for Rows<'_> {
 
     #[inline(always)]
     fn put(&mut self, r: usize, c: usize, q: Real, qd: Real) {
-        let row = &mut self.flat[r * self.stride..][..2 * self.n];
-        (row[c], row[self.n + c]) = (-q, -qd);
+        // one range check for both entries (c < n)
+        let (n, at) = (self.n, r * self.stride + c);
+        let cut = &mut self.flat[at..at + n + 1];
+        (cut[0], cut[n]) = (-q, -qd);
     }
 
     #[inline(always)]
@@ -521,14 +524,14 @@ pub struct AbaDerivatives {
     /// four lanes holding row k of `[-d tau / d q, -d tau / d qd, I]` before the solves and of
     /// `[d qdd / d q, d qdd / d qd, H^-1]` after them, padded with zeros.
     rows: Vec<f64x4>,
-    /// Per body of a tree, three rows of `width` vectors: the articulated forces of
-    /// the inward pass, then the accelerations of the outward pass, component by component.
+    /// Per body of a tree, nine vectors (three groups of lanes, three components): the
+    /// articulated forces of the solves' inward pass, then the accelerations of their outward
+    /// pass, where they pass between bodies through memory (empty for a chain).
     work: Vec<f64x4>,
-    /// Per body, the articulated `U_i` in world coordinates: formed by the solves' inward pass
-    /// and read again by their outward pass.
-    u_world: Vec<Force>,
-    /// Per body of a chain, its data for [`chain_solve`] (empty for a tree).
-    chain_lanes: Vec<ChainLanes>,
+    /// Per body, its data for [`articulated_solve`].
+    lanes: Vec<Lanes>,
+    /// Per body of a tree, how its articulated forces and accelerations pass ([`tree_flags`]).
+    tree_flags: Vec<u8>,
     /// Vectors per row: the 3n columns in lanes of 4, rounded up.
     width: usize,
 }
@@ -543,9 +546,9 @@ impl AbaDerivatives {
             dqdd: DMatrix::zeros(n, 2 * n),
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
-            work: vec![f64x4::ZERO; if model.is_chain() { 0 } else { 3 * model.nb * width }],
-            u_world: vec![Force::ZERO; model.nb],
-            chain_lanes: vec![ChainLanes::ZERO; if model.is_chain() { model.nb } else { 0 }],
+            work: vec![f64x4::ZERO; if model.is_chain() { 0 } else { 9 * model.nb }],
+            lanes: vec![Lanes::ZERO; model.nb],
+            tree_flags: tree_flags(model),
             width,
         }
     }
@@ -637,14 +640,15 @@ pub fn aba_derivatives(
         }
     } else {
         // chain or tree decided once here: a chain's solves keep each group's forces and
-        // accelerations in registers, a tree's pass them between bodies in the work rows
-        let (s, rows, work, u) = (&out.passes.s, &mut out.rows, &mut out.work, &mut out.u_world);
-        if model.is_chain() {
-            let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
-            done = chain_solve(model, data, s, w, rows, &mut out.chain_lanes, dst);
+        // accelerations in registers, a tree's pass some of them through the work rows
+        let (s, rows, lanes) = (&out.passes.s, &mut out.rows, &mut out.lanes);
+        let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
+        let tree = Tree { flags: &out.tree_flags, parent: &model.parent, work: &mut out.work };
+        done = if model.is_chain() {
+            articulated_solve::<false>(model, data, s, w, rows, lanes, dst, tree)
         } else {
-            articulated_solve(model, data, s, w, rows, work, u);
-        }
+            articulated_solve::<true>(model, data, s, w, rows, lanes, dst, tree)
+        };
     }
     // the rest of the first 2n columns transposed back into `[d qdd / d q, d qdd / d qd]`
     transpose_back(&out.rows[..n * w], w, n, &mut out.dqdd.as_mut_slice()[4 * done * n..2 * n * n], done);
@@ -687,105 +691,28 @@ fn transpose_back(rows: &[f64x4], w: usize, n: usize, dst: &mut [Real], from: us
 /// `width` vectors of four lanes) by the ABA's inward and outward passes with no velocity,
 /// gravity or external force, on the articulated inertias (`U_i`, `1 / D_i`) that the last ABA
 /// left in `data`, all in world coordinates (`s_world`: the joint axes there), where a force or
-/// an acceleration passes between bodies unchanged: `u_i = b_i - S_i^T p_i`,
-/// `p_p += p_i + U_i u_i / D_i`; then `x_i = (u_i - U_i^T a_p) / D_i`, `a_i = a_p + S_i x_i`.
-/// O(n) per right-hand side. Each body's step runs over every right-hand side at once, so that
-/// its joint's data is loaded once and the lanes' operations are independent of each other.
+/// an acceleration passes between bodies unchanged: `k_i = (b_i - S_i^T p_i) / D_i`,
+/// `p_p += p_i + U_i k_i`; then `x_i = k_i - (U_i / D_i)^T a_p`, `a_i = a_p + S_i x_i`. O(n) per
+/// right-hand side. Three groups of lanes at a time run over all bodies, with their `p` and `a`
+/// in registers from a body to the next one numbered (a chain's every step; `TREE` passes the
+/// rest through `tree`'s memory), and each body's row holds `k_i` between the passes.
 ///
 /// The right-hand sides are those of [`aba_derivatives`]: the last n columns, the identity's,
-/// have a zero `p_i` and `u_i` at every body numbered above the column's own (a parent's number
-/// is below its child's), so the inward pass skips those groups of lanes. `work` holds three
-/// rows per body (`p`, then the accelerations); the highest-numbered child of a body writes its
-/// `p` first, so nothing is cleared beforehand (a leaf reads no `p` and stores no
-/// accelerations). Each body's row holds `u_i / D_i` and `u_world` its `U_i` in world
-/// coordinates between the two passes. A chain's solves go by
-/// [`chain_solve`] instead.
-fn articulated_solve(
+/// have a zero `p_i` and `k_i` at every body numbered above the column's own (a parent's number
+/// is below its child's), so in a chain their groups start the inward pass at the highest body
+/// with a nonzero entry. `lanes` receives each body's joint data, splat into lanes once. The
+/// blocks of groups that hold only columns of the first 2n write their results straight into
+/// `dst` (`[d qdd / d q, d qdd / d qd]`, column-major) instead of the rows; returns how many
+/// groups these are.
+fn articulated_solve<const TREE: bool>(
     model: &Model,
     data: &Data,
     s_world: &[Motion],
     width: usize,
     b: &mut [f64x4],
-    work: &mut [f64x4],
-    u_world: &mut [Force],
-) {
-    let (nb, w) = (model.nb, width);
-    let n = nb - 1;
-    let (parent, children) = (&model.parent[..nb], &model.children[..nb]);
-    let (x_world, u_vec, d_inv, s_world) =
-        (&data.x_world[..nb], &data.u_vec[..nb], &data.d_inv[..nb], &s_world[..nb]);
-    let (b, u_world) = (&mut b[..n * w], &mut u_world[..nb]);
-    // the groups holding a column of the first 2n
-    let dense = (2 * n).div_ceil(4);
-    for i in (1..nb).rev() {
-        // U_i turned into world coordinates once, for both passes
-        let u = x_world[i].inv_apply_force(&u_vec[i]);
-        u_world[i] = u;
-        let (up, k) = (parent[i], Lanes::of(&s_world[i], &u, d_inv[i]));
-        // groups dense..skip hold only identity columns of joints numbered below i - 1
-        let skip = ((2 * n + i - 1) / 4).max(dense);
-        let leaf = children[i].is_empty();
-        let bi = &mut b[(i - 1) * w..i * w];
-        if up == 0 {
-            let (pn, rest) = work[3 * w * i..][..3 * w].split_at(w);
-            let (px, py) = rest.split_at(w);
-            for v in (0..dense).chain(skip..w) {
-                let u = if leaf { bi[v] } else { k.u(bi[v], pn[v], px[v], py[v]) };
-                bi[v] = u * k.d_inv;
-            }
-            continue;
-        }
-        let (p, q) = two_slots(work, w, i, up);
-        let (pn, rest) = p.split_at(w);
-        let (px, py) = rest.split_at(w);
-        let (qn, rest) = q.split_at_mut(w);
-        let (qx, qy) = rest.split_at_mut(w);
-        let first = children[up].iter().max() == Some(&i);
-        if first {
-            for q in [&mut *qn, &mut *qx, &mut *qy] {
-                q[dense..skip].fill(f64x4::ZERO);
-            }
-        }
-        let (p, q) = ([pn, px, py], [qn, qx, qy]);
-        match (first, leaf) {
-            (true, true) => inward::<true, true>(&k, bi, p, q, dense, skip),
-            (true, false) => inward::<true, false>(&k, bi, p, q, dense, skip),
-            (false, true) => inward::<false, true>(&k, bi, p, q, dense, skip),
-            (false, false) => inward::<false, false>(&k, bi, p, q, dense, skip),
-        }
-    }
-    for i in 1..nb {
-        let (up, k) = (parent[i], Lanes::of(&s_world[i], &u_world[i], d_inv[i]));
-        let (a, o) = two_slots(work, w, up, i);
-        let (an, rest) = a.split_at(w);
-        let (ax, ay) = rest.split_at(w);
-        let (on, rest) = o.split_at_mut(w);
-        let (ox, oy) = rest.split_at_mut(w);
-        // a leaf's accelerations are read by no other body
-        if children[i].is_empty() {
-            outward::<false>(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
-        } else {
-            outward::<true>(&k, &mut b[(i - 1) * w..i * w], [an, ax, ay], [on, ox, oy]);
-        }
-    }
-}
-
-/// [`articulated_solve`] for a chain, three groups of lanes at a time: per group the inward
-/// pass carries `p_i` from body to body and the outward pass `a_i`, both in registers, and each
-/// body's row holds `u_i / D_i` between the passes (which spares the outward pass a product).
-/// The groups of identity columns start their inward pass at the highest body with a nonzero
-/// entry in them. `lanes` receives each body's joint data, splat into lanes once. The blocks of
-/// groups that hold only columns of the first 2n write their results straight into `dst`
-/// (`[d qdd / d q, d qdd / d qd]`, column-major) instead of the rows; returns how many groups
-/// these are.
-fn chain_solve(
-    model: &Model,
-    data: &Data,
-    s_world: &[Motion],
-    width: usize,
-    b: &mut [f64x4],
-    lanes: &mut [ChainLanes],
+    lanes: &mut [Lanes],
     dst: &mut [Real],
+    mut tree: Tree,
 ) -> usize {
     let (nb, w) = (model.nb, width);
     let n = nb - 1;
@@ -794,37 +721,181 @@ fn chain_solve(
     let (b, lanes) = (&mut b[..n * w], &mut lanes[..nb]);
     for i in 1..nb {
         let u = x_world[i].inv_apply_force(&u_vec[i]);
-        lanes[i] = ChainLanes::of(&s_world[i], &u, d_inv[i]);
+        lanes[i] = Lanes::of(&s_world[i], &u, d_inv[i]);
     }
     // the highest body with a nonzero entry in the groups from v on (identity columns only
     // from `dense` on: column 2n + k is zero below row k)
     let dense = (2 * n).div_ceil(4);
     let top = |v: usize, last: usize| if v < dense { n } else { (4 * last + 4 - 2 * n).min(n) };
+    // a tree's inward pass runs over every body (a branch point's first writer assigns)
+    let top = |v: usize, last: usize| if TREE { n } else { top(v, last) };
+    let t = &mut tree;
     let mut v = 0;
     while v + 3 <= n / 2 {
         let cols = &mut dst[4 * v * n..][..12 * n];
-        chain_groups::<3, true>(lanes, b, w, v, n, cols);
+        if TREE {
+            tree_groups::<3, true>(lanes, b, w, v, cols, t);
+        } else {
+            chain_groups::<3, true>(lanes, b, w, v, n, cols);
+        }
         v += 3;
     }
     let done = v;
     while v + 3 <= w {
-        chain_groups::<3, false>(lanes, b, w, v, top(v, v + 2), &mut []);
+        if TREE {
+            tree_groups::<3, false>(lanes, b, w, v, &mut [], t);
+        } else {
+            chain_groups::<3, false>(lanes, b, w, v, top(v, v + 2), &mut []);
+        }
         v += 3;
     }
-    match w - v {
-        2 => chain_groups::<2, false>(lanes, b, w, v, top(v, v + 1), &mut []),
-        1 => chain_groups::<1, false>(lanes, b, w, v, top(v, v), &mut []),
+    match (w - v, TREE) {
+        (2, false) => chain_groups::<2, false>(lanes, b, w, v, top(v, v + 1), &mut []),
+        (1, false) => chain_groups::<1, false>(lanes, b, w, v, top(v, v), &mut []),
+        (2, true) => tree_groups::<2, false>(lanes, b, w, v, &mut [], t),
+        (1, true) => tree_groups::<1, false>(lanes, b, w, v, &mut [], t),
         _ => {}
     }
     done
 }
 
-/// [`chain_solve`] on the groups `v..v + G` of every row, whose entries are zero above body
+/// A tree's topology for [`tree_groups`] (unused in a chain): the flags of [`tree_flags`], the
+/// parents, and per body nine vectors (three groups of `p` or `a`) for what passes between
+/// bodies through memory.
+struct Tree<'a> {
+    flags: &'a [u8],
+    parent: &'a [usize],
+    work: &'a mut [f64x4],
+}
+
+/// [`tree_flags`]: the parent is the body numbered just below (the forces and accelerations
+/// pass in registers).
+const FROM_PREV: u8 = 1;
+/// The body's articulated force goes to its parent through memory (the parent is not the body
+/// numbered just below, nor the base).
+const TO_MEM: u8 = 2;
+/// The highest-numbered of the parent's children that go through memory (it assigns).
+const FIRST: u8 = 4;
+/// A child goes through memory: the body reads its `p` there, and stores its `a` there.
+const MEM_IN: u8 = 8;
+/// The body numbered just above is a child (its force comes in registers).
+const REG_IN: u8 = 16;
+
+/// Per body (slot 0 unused), how [`tree_groups`] passes its forces and accelerations.
+fn tree_flags(model: &Model) -> Vec<u8> {
+    let (nb, parent) = (model.nb, model.parents());
+    let mut flags = vec![0u8; nb];
+    for i in (1..nb).rev() {
+        let p = parent[i];
+        if p + 1 == i {
+            flags[i] |= FROM_PREV;
+            flags[p] |= REG_IN;
+        } else if p != 0 {
+            if flags[p] & MEM_IN == 0 {
+                flags[i] |= FIRST;
+            }
+            flags[i] |= TO_MEM;
+            flags[p] |= MEM_IN;
+        }
+    }
+    flags
+}
+
+/// [`chain_groups`] on a tree: a body's `p` comes in registers from the body numbered just
+/// above when that is its child, and through its memory slot from its other children (the
+/// highest-numbered assigns); its `a` goes on in registers to the body numbered just above, and
+/// through its memory slot to its other children.
+fn tree_groups<const G: usize, const OUT: bool>(
+    lanes: &[Lanes],
+    b: &mut [f64x4],
+    w: usize,
+    v: usize,
+    cols: &mut [Real],
+    tree: &mut Tree,
+) {
+    let nb = lanes.len();
+    let (flags, parent, work) = (&tree.flags[..nb], &tree.parent[..nb], &mut tree.work[..9 * nb]);
+    let zero = [[f64x4::ZERO; 3]; G];
+    let mut regs = zero;
+    for i in (1..nb).rev() {
+        let (l, fl) = (&lanes[i], flags[i]);
+        let mut p = if fl & REG_IN != 0 { regs } else { zero };
+        if fl & MEM_IN != 0 {
+            let m = &work[9 * i..][..9];
+            for (g, pg) in p.iter_mut().enumerate() {
+                for (c, x) in pg.iter_mut().enumerate() {
+                    *x += m[3 * g + c];
+                }
+            }
+        }
+        let bi = &mut b[(i - 1) * w + v..][..G];
+        for (bg, [pn, px, py]) in bi.iter_mut().zip(&mut p) {
+            let k =
+                l.sd[2].mul_neg_add(*py, l.sd[1].mul_neg_add(*px, l.sd[0].mul_neg_add(*pn, *bg * l.d_inv)));
+            *bg = k;
+            (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
+        }
+        if fl & TO_MEM != 0 {
+            let m = &mut work[9 * parent[i]..][..9];
+            for (g, pg) in p.iter().enumerate() {
+                for (c, x) in pg.iter().enumerate() {
+                    m[3 * g + c] = if fl & FIRST != 0 { *x } else { m[3 * g + c] + *x };
+                }
+            }
+        }
+        regs = p;
+    }
+    let n = if OUT { nb - 1 } else { 0 };
+    let mut rest = cols;
+    let mut cols: [[&mut [Real]; 4]; G] = std::array::from_fn(|_| {
+        std::array::from_fn(|_| {
+            let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
+            rest = tail;
+            col
+        })
+    });
+    let mut a = zero;
+    for i in 1..nb {
+        let (l, fl) = (&lanes[i], flags[i]);
+        if fl & FROM_PREV == 0 {
+            a = zero;
+            if parent[i] != 0 {
+                let m = &work[9 * parent[i]..][..9];
+                for (g, ag) in a.iter_mut().enumerate() {
+                    for (c, x) in ag.iter_mut().enumerate() {
+                        *x = m[3 * g + c];
+                    }
+                }
+            }
+        }
+        let bi = &mut b[(i - 1) * w + v..][..G];
+        for ((bg, [an, ax, ay]), cg) in bi.iter_mut().zip(&mut a).zip(&mut cols) {
+            let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
+            if OUT {
+                let x = x.as_array();
+                (cg[0][i - 1], cg[1][i - 1], cg[2][i - 1], cg[3][i - 1]) = (x[0], x[1], x[2], x[3]);
+            } else {
+                *bg = x;
+            }
+            (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
+        }
+        if fl & MEM_IN != 0 {
+            let m = &mut work[9 * i..][..9];
+            for (g, ag) in a.iter().enumerate() {
+                for (c, x) in ag.iter().enumerate() {
+                    m[3 * g + c] = *x;
+                }
+            }
+        }
+    }
+}
+
+/// [`articulated_solve`] on the groups `v..v + G` of every row, whose entries are zero above body
 /// `top`: inward `k_i = (b_i - S_i^T p_i) / D_i`, `p_{i-1} = p_i + U_i k_i`, then outward
 /// `x_i = k_i - (U_i / D_i)^T a_{i-1}`, `a_i = a_{i-1} + S_i x_i`; with `OUT` the `x_i` go into
 /// `cols` (the groups' 4 G columns of n entries, consecutive) instead of the rows.
 fn chain_groups<const G: usize, const OUT: bool>(
-    lanes: &[ChainLanes],
+    lanes: &[Lanes],
     b: &mut [f64x4],
     w: usize,
     v: usize,
@@ -869,10 +940,10 @@ fn chain_groups<const G: usize, const OUT: bool>(
     }
 }
 
-/// One body's data for [`chain_solve`] in world coordinates, each in all four lanes: `S`,
+/// One body's data for [`articulated_solve`] in world coordinates, each in all four lanes: `S`,
 /// `S / D`, `U`, `U / D` and `1 / D`.
 #[derive(Clone, Copy, Debug)]
-struct ChainLanes {
+struct Lanes {
     s: [f64x4; 3],
     sd: [f64x4; 3],
     u: [f64x4; 3],
@@ -880,8 +951,8 @@ struct ChainLanes {
     d_inv: f64x4,
 }
 
-impl ChainLanes {
-    const ZERO: ChainLanes = ChainLanes {
+impl Lanes {
+    const ZERO: Lanes = Lanes {
         s: [f64x4::ZERO; 3],
         sd: [f64x4::ZERO; 3],
         u: [f64x4::ZERO; 3],
@@ -892,112 +963,12 @@ impl ChainLanes {
     #[inline(always)]
     fn of(s: &Motion, u: &Force, d_inv: Real) -> Self {
         let splat = f64x4::splat;
-        ChainLanes {
+        Lanes {
             s: [splat(s.w), splat(s.vx), splat(s.vy)],
             sd: [splat(s.w * d_inv), splat(s.vx * d_inv), splat(s.vy * d_inv)],
             u: [splat(u.n), splat(u.fx), splat(u.fy)],
             ud: [splat(u.n * d_inv), splat(u.fx * d_inv), splat(u.fy * d_inv)],
             d_inv: splat(d_inv),
-        }
-    }
-}
-
-/// Slots `from` (read) and `to` (written) of the work rows, three rows of `w` each (`from !=
-/// to`).
-#[inline(always)]
-fn two_slots(work: &mut [f64x4], w: usize, from: usize, to: usize) -> (&[f64x4], &mut [f64x4]) {
-    let size = 3 * w;
-    if from < to {
-        let (head, tail) = work.split_at_mut(size * to);
-        (&head[size * from..size * (from + 1)], &mut tail[..size])
-    } else {
-        let (head, tail) = work.split_at_mut(size * from);
-        (&tail[..size], &mut head[size * to..size * (to + 1)])
-    }
-}
-
-/// One body's data for [`articulated_solve`] in world coordinates, each in all four lanes: `S`,
-/// `U`, `U / D` and `1 / D`.
-struct Lanes {
-    s: [f64x4; 3],
-    u: [f64x4; 3],
-    ud: [f64x4; 3],
-    d_inv: f64x4,
-}
-
-impl Lanes {
-    #[inline(always)]
-    fn of(s: &Motion, u: &Force, d_inv: Real) -> Self {
-        let splat = f64x4::splat;
-        Lanes {
-            s: [splat(s.w), splat(s.vx), splat(s.vy)],
-            u: [splat(u.n), splat(u.fx), splat(u.fy)],
-            ud: [splat(u.n * d_inv), splat(u.fx * d_inv), splat(u.fy * d_inv)],
-            d_inv: splat(d_inv),
-        }
-    }
-
-    /// `u = b - S^T p`.
-    #[inline(always)]
-    fn u(&self, b: f64x4, pn: f64x4, px: f64x4, py: f64x4) -> f64x4 {
-        self.s[2].mul_neg_add(py, self.s[1].mul_neg_add(px, self.s[0].mul_neg_add(pn, b)))
-    }
-}
-
-/// The inward step of [`articulated_solve`] at one body over the groups `0..dense` and
-/// `skip..`: `b <- u / D`, and its parent's `q <- (or +=) p + U u / D`; the parent's first writer
-/// assigns, and a leaf (`LEAF`) has no `p` to read.
-#[inline(always)]
-fn inward<const FIRST: bool, const LEAF: bool>(
-    k: &Lanes,
-    b: &mut [f64x4],
-    [pn, px, py]: [&[f64x4]; 3],
-    [qn, qx, qy]: [&mut [f64x4]; 3],
-    dense: usize,
-    skip: usize,
-) {
-    let w = b.len();
-    let (pn, px, py, qn, qx, qy) = (&pn[..w], &px[..w], &py[..w], &mut qn[..w], &mut qx[..w], &mut qy[..w]);
-    let ([un, ux, uy], di) = (k.u, k.d_inv);
-    let mut step = |v: usize| {
-        let (f_n, fx, fy) = if LEAF {
-            let k = b[v] * di;
-            b[v] = k;
-            (un * k, ux * k, uy * k)
-        } else {
-            let (pn, px, py) = (pn[v], px[v], py[v]);
-            let k = k.u(b[v], pn, px, py) * di;
-            b[v] = k;
-            (un.mul_add(k, pn), ux.mul_add(k, px), uy.mul_add(k, py))
-        };
-        if FIRST {
-            (qn[v], qx[v], qy[v]) = (f_n, fx, fy);
-        } else {
-            (qn[v], qx[v], qy[v]) = (qn[v] + f_n, qx[v] + fx, qy[v] + fy);
-        }
-    };
-    (0..dense).for_each(&mut step);
-    (skip..w).for_each(step);
-}
-
-/// The outward step of [`articulated_solve`] at one body: `b <- x = u / D - (U / D)^T a_p`, and
-/// with `STORE` the body's `a = a_p + S x`.
-#[inline(always)]
-fn outward<const STORE: bool>(
-    k: &Lanes,
-    b: &mut [f64x4],
-    [an, ax, ay]: [&[f64x4]; 3],
-    [on, ox, oy]: [&mut [f64x4]; 3],
-) {
-    let w = b.len();
-    let (an, ax, ay, on, ox, oy) = (&an[..w], &ax[..w], &ay[..w], &mut on[..w], &mut ox[..w], &mut oy[..w]);
-    let ([un, ux, uy], [sn, sx, sy]) = (k.ud, k.s);
-    for v in 0..w {
-        let (an, ax, ay) = (an[v], ax[v], ay[v]);
-        let xi = uy.mul_neg_add(ay, ux.mul_neg_add(ax, un.mul_neg_add(an, b[v])));
-        b[v] = xi;
-        if STORE {
-            (on[v], ox[v], oy[v]) = (sn.mul_add(xi, an), sx.mul_add(xi, ax), sy.mul_add(xi, ay));
         }
     }
 }
