@@ -301,6 +301,19 @@ fn derivatives_unchecked(
     }
 }
 
+/// `I m` for a motion `m` without angular part (`psi`, `gamma`): the products with its zero
+/// skipped.
+#[inline(always)]
+fn mul_linear(inertia: &Inertia, m: &Motion) -> Force {
+    Force::new(fma(-inertia.h[1], m.vx, inertia.h[0] * m.vy), inertia.m * m.vx, inertia.m * m.vy)
+}
+
+/// `m . f` for a motion `m` without angular part.
+#[inline(always)]
+fn dot_linear(m: &Motion, f: &Force) -> Real {
+    m.vx * f.fx + m.vy * f.fy
+}
+
 /// `beta = 2 [c . v, -p_y, p_x]` of a body of inertia `inertia` moving with `v` (world
 /// coordinates): the one column of the module documentation's `B` that does not cancel.
 #[inline(always)]
@@ -376,7 +389,8 @@ fn world_passes<const WORLD: bool>(
         let (s, ic, bc) = (s_all[i], i_c[i], beta_c[i]);
         let (w, alpha) = if p == 0 { (Motion::ZERO, base_a) } else { (v_all[p], a_all[p]) };
         let psi = s.cross_motion(&w);
-        let gamma = s.cross_motion(&alpha) - psi.cross_motion(&w);
+        // psi x w, psi having no angular part
+        let gamma = s.cross_motion(&alpha) - Motion::new(0.0, psi.vy * w.w, -psi.vx * w.w);
         let f = f_joint[i];
         let (f_s, b) = (ic.mul_motion(&s), s.dot(&bc));
         let (e, f_all) = if WORLD {
@@ -388,8 +402,8 @@ fn world_passes<const WORLD: bool>(
         } else {
             (Force::ZERO, f)
         };
-        let phi = s.cross_force(&f_all) - ic.mul_motion(&gamma);
-        let omega = bc * s.w - ic.mul_motion(&psi) * 2.0;
+        let phi = s.cross_force(&f_all) - mul_linear(&ic, &gamma);
+        let omega = bc * s.w - mul_linear(&ic, &psi) * 2.0;
         (psi_all[i], gamma_all[i]) = (psi, gamma);
         // per body for the ancestor walk, or by component for the subtree loops
         if by_subtree {
@@ -433,17 +447,19 @@ fn entries<const WORLD: bool>(model: &Model, out: &Passes, mut sink: impl Sink, 
     for i in 1..nb {
         let (f_s, b, phi, omega) = (f_s[i], b[i], phi[i], omega[i]);
         let e = if WORLD { e[i] } else { Force::ZERO };
-        let tau_q = |sj: Motion, gj: Motion| if WORLD { -sj.dot(&e) - gj.dot(&f_s) } else { -gj.dot(&f_s) };
+        let tau_q = |sj: Motion, gj: Motion| {
+            if WORLD { -sj.dot(&e) - dot_linear(&gj, &f_s) } else { -dot_linear(&gj, &f_s) }
+        };
         let r = i - 1;
         // j = i: the diagonal
         let (sj, pj, gj) = (s[i], psi[i], gamma[i]);
-        sink.put(r, r, tau_q(sj, gj), b * sj.w - 2.0 * pj.dot(&f_s));
+        sink.put(r, r, tau_q(sj, gj), b * sj.w - 2.0 * dot_linear(&pj, &f_s));
         let mut j = parent[i];
         while j != 0 {
             let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
             let c = j - 1;
             // row i, column j (i in the subtree of j), and row j, column i (j above i)
-            sink.put(r, c, tau_q(sj, gj), b * sj.w - 2.0 * pj.dot(&f_s));
+            sink.put(r, c, tau_q(sj, gj), b * sj.w - 2.0 * dot_linear(&pj, &f_s));
             sink.put(c, r, sj.dot(&phi), sj.dot(&omega));
             j = parent[j];
         }
@@ -465,6 +481,7 @@ fn entries_by_subtree<const WORLD: bool>(model: &Model, out: &Passes, mut sink: 
         [row(10), row(11), row(12)],
     );
     let dot1 = |m: Motion, a: &[&[Real]; 3], k: usize| fma(m.vy, a[2][k], fma(m.vx, a[1][k], m.w * a[0][k]));
+    let dot_lin1 = |m: Motion, a: &[&[Real]; 3], k: usize| fma(m.vy, a[2][k], m.vx * a[1][k]);
     let splat3 = |m: Motion| [f64x4::splat(m.w), f64x4::splat(m.vx), f64x4::splat(m.vy)];
     // a component's bodies from..end in fours, cut to `quads` (every bound then known)
     fn fours(a: &[Real], from: usize, end: usize, quads: usize) -> &[[Real; 4]] {
@@ -473,28 +490,29 @@ fn entries_by_subtree<const WORLD: bool>(model: &Model, out: &Passes, mut sink: 
     for j in 1..nb {
         let (c, end) = (j - 1, model.topology.subtree_end[j]);
         let (sj, pj, gj) = (s[j], psi[j], gamma[j]);
-        let ([sw, sx, sy], [pw, px, py], [gw, gx, gy]) = (splat3(sj), splat3(pj), splat3(gj));
+        // psi_j and gamma_j have no angular part
+        let ([sw, sx, sy], [_, px, py], [_, gx, gy]) = (splat3(sj), splat3(pj), splat3(gj));
         // i in the subtree of j: row i, column j
         let quads = (end - j) / 4;
         let [e0, e1, e2] = e.map(|a| fours(a, j, end, quads));
-        let [f0, f1, f2] = f_s.map(|a| fours(a, j, end, quads));
+        let [_, f1, f2] = f_s.map(|a| fours(a, j, end, quads));
         let b4 = fours(b, j, end, quads);
         for k in 0..quads {
             let v = f64x4::from;
-            let (f0, f1, f2) = (v(f0[k]), v(f1[k]), v(f2[k]));
+            let (f1, f2) = (v(f1[k]), v(f2[k]));
             let q = if WORLD {
                 let se = sy.mul_add(v(e2[k]), sx.mul_add(v(e1[k]), sw * v(e0[k])));
-                -gy.mul_add(f2, gx.mul_add(f1, gw.mul_add(f0, se)))
+                -gy.mul_add(f2, gx.mul_add(f1, se))
             } else {
-                -gy.mul_add(f2, gx.mul_add(f1, gw * f0))
+                -gy.mul_add(f2, gx * f1)
             };
-            let pf = py.mul_add(f2, px.mul_add(f1, pw * f0));
+            let pf = py.mul_add(f2, px * f1);
             let qd = sw.mul_add(v(b4[k]), f64x4::splat(-2.0) * pf);
             sink.put_column4(j - 1 + 4 * k, c, q, qd);
         }
         for i in j + 4 * quads..end {
-            let q = if WORLD { -(dot1(sj, &e, i) + dot1(gj, &f_s, i)) } else { -dot1(gj, &f_s, i) };
-            sink.put(i - 1, c, q, fma(sj.w, b[i], -2.0 * dot1(pj, &f_s, i)));
+            let q = if WORLD { -(dot1(sj, &e, i) + dot_lin1(gj, &f_s, i)) } else { -dot_lin1(gj, &f_s, i) };
+            sink.put(i - 1, c, q, fma(sj.w, b[i], -2.0 * dot_lin1(pj, &f_s, i)));
         }
         // j a proper ancestor of i: row j, column i
         let quads = (end - j - 1) / 4;
