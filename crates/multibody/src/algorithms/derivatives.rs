@@ -682,10 +682,10 @@ fn transpose_back(rows: &[f64x4], w: usize, n: usize, dst: &mut [Real], from: us
     for (v, cols) in (from..).zip(dst.chunks_mut(4 * n)) {
         if cols.len() < 4 * n {
             // a last group of two columns (2n not a multiple of four)
-            for (l, col) in cols.chunks_exact_mut(n).enumerate() {
-                for (k, x) in col.iter_mut().enumerate() {
-                    *x = rows[k * w + v].as_array()[l];
-                }
+            let (c0, c1) = cols.split_at_mut(n);
+            for ((row, x0), x1) in rows.chunks_exact(w).zip(c0).zip(c1) {
+                let x = row[v].as_array();
+                (*x0, *x1) = (x[0], x[1]);
             }
             continue;
         }
