@@ -544,11 +544,13 @@ pub struct AbaDerivatives {
     rows: Vec<f64x4>,
     /// Per body of a tree, nine vectors (three groups of lanes, three components): the
     /// articulated forces of the solves' inward pass, then the accelerations of their outward
-    /// pass, where they pass between bodies through memory (empty for a chain).
+    /// pass, where they pass between bodies through memory (unused in a chain; sized for any
+    /// tree of the model's size, so that the workspace depends only on the sizes it checks).
     work: Vec<f64x4>,
     /// Per body, its data for [`articulated_solve`].
     lanes: Vec<Lanes>,
-    /// Per body of a tree, how its articulated forces and accelerations pass ([`tree_flags`]).
+    /// Per body of a tree, how its articulated forces and accelerations pass ([`tree_flags`]),
+    /// formed from the model of each call (O(nb), a few instructions per body).
     tree_flags: Vec<u8>,
     /// Vectors per row: the 3n columns in lanes of 4, rounded up.
     width: usize,
@@ -564,9 +566,9 @@ impl AbaDerivatives {
             dqdd: DMatrix::zeros(n, 2 * n),
             qdd: vec![0.0; n],
             rows: vec![f64x4::ZERO; n * width],
-            work: vec![f64x4::ZERO; if model.is_chain() { 0 } else { 9 * model.nb }],
+            work: vec![f64x4::ZERO; 9 * model.nb],
             lanes: vec![Lanes::ZERO; model.nb],
-            tree_flags: tree_flags(model),
+            tree_flags: vec![0; model.nb],
             width,
         }
     }
@@ -661,8 +663,12 @@ pub fn aba_derivatives(
         // accelerations in registers, a tree's pass some of them through the work rows
         let (s, rows, lanes) = (&out.passes.s, &mut out.rows, &mut out.lanes);
         let dst = &mut out.dqdd.as_mut_slice()[..2 * n * n];
+        let chain = model.is_chain();
+        if !chain {
+            tree_flags(model, &mut out.tree_flags);
+        }
         let tree = Tree { flags: &out.tree_flags, parent: &model.parent, work: &mut out.work };
-        done = if model.is_chain() {
+        done = if chain {
             articulated_solve::<false>(model, data, s, w, rows, lanes, dst, tree)
         } else {
             articulated_solve::<true>(model, data, s, w, rows, lanes, dst, tree)
@@ -799,10 +805,12 @@ const MEM_IN: u8 = 8;
 /// The body numbered just above is a child (its force comes in registers).
 const REG_IN: u8 = 16;
 
-/// Per body (slot 0 unused), how [`tree_groups`] passes its forces and accelerations.
-fn tree_flags(model: &Model) -> Vec<u8> {
+/// Per body (slot 0 unused), how [`tree_groups`] passes its forces and accelerations, into
+/// `flags` (`nb` entries).
+fn tree_flags(model: &Model, flags: &mut [u8]) {
     let (nb, parent) = (model.nb, model.parents());
-    let mut flags = vec![0u8; nb];
+    let flags = &mut flags[..nb];
+    flags.fill(0);
     for i in (1..nb).rev() {
         let p = parent[i];
         if p + 1 == i {
@@ -816,7 +824,6 @@ fn tree_flags(model: &Model) -> Vec<u8> {
             flags[p] |= MEM_IN;
         }
     }
-    flags
 }
 
 /// [`chain_groups`] on a tree: a body's `p` comes in registers from the body numbered just
@@ -1207,6 +1214,32 @@ mod tests {
             assert_eq!(used.dqdd_dqd(), fresh.dqdd_dqd(), "n {n}");
             assert_eq!(used.dqdd_dtau(), fresh.dqdd_dtau(), "n {n}");
             assert!(fresh.dqdd_dq().amax() > 0.0 && fresh.dqdd_dtau().amax() > 0.0);
+        }
+    }
+
+    /// A workspace depends only on the sizes it checks: one made for a chain, a tree or another
+    /// tree of 13 joints gives the same results bit for bit as a fresh one (a chain's workspace
+    /// once had no room for a tree's work rows, and a tree's kept its own topology).
+    #[test]
+    fn aba_derivatives_take_a_workspace_of_another_model_of_the_size() {
+        let models = [models::revolute_chain(13), models::sagittal_biped(), deep_tree()];
+        for made_for in &models {
+            for model in &models {
+                let n = model.nv();
+                assert_eq!((n, made_for.nv(), made_for.nb), (13, 13, model.nb));
+                let state =
+                    |s: Real| -> Vec<Real> { (0..n).map(|k| (s * (k as Real + 1.0)).sin()).collect() };
+                let (q, qd, tau) = (state(0.8), state(1.3), state(2.1));
+                let (mut data, mut other) = (Data::new(model), AbaDerivatives::new(made_for));
+                aba_derivatives(model, &mut data, &mut other, &q, &qd, &tau, ExternalForces::None)
+                    .expect("a workspace of the same sizes");
+                let mut fresh = AbaDerivatives::new(model);
+                aba_derivatives(model, &mut data, &mut fresh, &q, &qd, &tau, ExternalForces::None)
+                    .expect("fresh");
+                assert_eq!(other.dqdd_dq(), fresh.dqdd_dq());
+                assert_eq!(other.dqdd_dqd(), fresh.dqdd_dqd());
+                assert_eq!(other.dqdd_dtau(), fresh.dqdd_dtau());
+            }
         }
     }
 
