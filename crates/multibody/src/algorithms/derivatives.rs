@@ -854,12 +854,7 @@ fn tree_groups<const G: usize, const OUT: bool>(
             }
         }
         let bi = &mut b[(i - 1) * w + v..][..G];
-        for (bg, [pn, px, py]) in bi.iter_mut().zip(&mut p) {
-            let k =
-                l.sd[2].mul_neg_add(*py, l.sd[1].mul_neg_add(*px, l.sd[0].mul_neg_add(*pn, *bg * l.d_inv)));
-            *bg = k;
-            (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
-        }
+        inward_step(l, bi, &mut p);
         if fl & TO_MEM != 0 {
             let m = &mut work[9 * parent[i]..][..9];
             for (g, pg) in p.iter().enumerate() {
@@ -870,15 +865,7 @@ fn tree_groups<const G: usize, const OUT: bool>(
         }
         regs = p;
     }
-    let n = if OUT { nb - 1 } else { 0 };
-    let mut rest = cols;
-    let mut cols: [[&mut [Real]; 4]; G] = std::array::from_fn(|_| {
-        std::array::from_fn(|_| {
-            let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
-            rest = tail;
-            col
-        })
-    });
+    let mut cols = split_columns::<G>(cols, if OUT { nb - 1 } else { 0 });
     let mut a = zero;
     for i in 1..nb {
         let (l, fl) = (&lanes[i], flags[i]);
@@ -894,16 +881,7 @@ fn tree_groups<const G: usize, const OUT: bool>(
             }
         }
         let bi = &mut b[(i - 1) * w + v..][..G];
-        for ((bg, [an, ax, ay]), cg) in bi.iter_mut().zip(&mut a).zip(&mut cols) {
-            let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
-            if OUT {
-                let x = x.as_array();
-                (cg[0][i - 1], cg[1][i - 1], cg[2][i - 1], cg[3][i - 1]) = (x[0], x[1], x[2], x[3]);
-            } else {
-                *bg = x;
-            }
-            (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
-        }
+        outward_step::<G, OUT>(l, bi, &mut a, &mut cols, i - 1);
         if fl & MEM_IN != 0 {
             let m = &mut work[9 * i..][..9];
             for (g, ag) in a.iter().enumerate() {
@@ -932,37 +910,62 @@ fn chain_groups<const G: usize, const OUT: bool>(
     for i in (1..=top).rev() {
         let l = &lanes_in[i];
         let bi = &mut b[(i - 1) * w + v..][..G];
-        for (bg, [pn, px, py]) in bi.iter_mut().zip(&mut p) {
-            let k =
-                l.sd[2].mul_neg_add(*py, l.sd[1].mul_neg_add(*px, l.sd[0].mul_neg_add(*pn, *bg * l.d_inv)));
-            *bg = k;
-            (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
-        }
+        inward_step(l, bi, &mut p);
     }
-    // with `OUT`, the columns cut apart, each of length n (no bounds checks in the loop)
-    let n = if OUT { lanes.len() - 1 } else { 0 };
+    let mut cols = split_columns::<G>(cols, if OUT { lanes.len() - 1 } else { 0 });
+    let mut a = [[f64x4::ZERO; 3]; G];
+    for (i, l) in lanes.iter().enumerate().skip(1) {
+        let bi = &mut b[(i - 1) * w + v..][..G];
+        outward_step::<G, OUT>(l, bi, &mut a, &mut cols, i - 1);
+    }
+}
+
+/// The inward step of [`chain_groups`] and [`tree_groups`] at one body over its G groups `bi`:
+/// `k = (b - S^T p) / D` into `bi`, and `p += U k`.
+#[inline(always)]
+fn inward_step<const G: usize>(l: &Lanes, bi: &mut [f64x4], p: &mut [[f64x4; 3]; G]) {
+    for (bg, [pn, px, py]) in bi.iter_mut().zip(p) {
+        let k = l.sd[2].mul_neg_add(*py, l.sd[1].mul_neg_add(*px, l.sd[0].mul_neg_add(*pn, *bg * l.d_inv)));
+        *bg = k;
+        (*pn, *px, *py) = (l.u[0].mul_add(k, *pn), l.u[1].mul_add(k, *px), l.u[2].mul_add(k, *py));
+    }
+}
+
+/// The outward step of [`chain_groups`] and [`tree_groups`] at the body of joint `r`:
+/// `x = k - (U / D)^T a` into `bi` (with `OUT` into row r of the columns `cols` instead), and
+/// `a += S x`.
+#[inline(always)]
+fn outward_step<const G: usize, const OUT: bool>(
+    l: &Lanes,
+    bi: &mut [f64x4],
+    a: &mut [[f64x4; 3]; G],
+    cols: &mut [[&mut [Real]; 4]; G],
+    r: usize,
+) {
+    for ((bg, [an, ax, ay]), cg) in bi.iter_mut().zip(a).zip(cols) {
+        let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
+        if OUT {
+            let x = x.as_array();
+            (cg[0][r], cg[1][r], cg[2][r], cg[3][r]) = (x[0], x[1], x[2], x[3]);
+        } else {
+            *bg = x;
+        }
+        (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
+    }
+}
+
+/// The 4 G consecutive columns of `n` entries in `cols` cut apart (the outward steps' stores
+/// then carry no bounds checks); `n = 0` when they are not written.
+#[inline(always)]
+fn split_columns<const G: usize>(cols: &mut [Real], n: usize) -> [[&mut [Real]; 4]; G] {
     let mut rest = cols;
-    let mut cols: [[&mut [Real]; 4]; G] = std::array::from_fn(|_| {
+    std::array::from_fn(|_| {
         std::array::from_fn(|_| {
             let (col, tail) = std::mem::take(&mut rest).split_at_mut(n);
             rest = tail;
             col
         })
-    });
-    let mut a = [[f64x4::ZERO; 3]; G];
-    for (i, l) in lanes.iter().enumerate().skip(1) {
-        let bi = &mut b[(i - 1) * w + v..][..G];
-        for ((bg, [an, ax, ay]), cg) in bi.iter_mut().zip(&mut a).zip(&mut cols) {
-            let x = l.ud[2].mul_neg_add(*ay, l.ud[1].mul_neg_add(*ax, l.ud[0].mul_neg_add(*an, *bg)));
-            if OUT {
-                let x = x.as_array();
-                (cg[0][i - 1], cg[1][i - 1], cg[2][i - 1], cg[3][i - 1]) = (x[0], x[1], x[2], x[3]);
-            } else {
-                *bg = x;
-            }
-            (*an, *ax, *ay) = (l.s[0].mul_add(x, *an), l.s[1].mul_add(x, *ax), l.s[2].mul_add(x, *ay));
-        }
-    }
+    })
 }
 
 /// One body's data for [`articulated_solve`] in world coordinates, each in all four lanes: `S`,
