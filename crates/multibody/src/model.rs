@@ -112,8 +112,11 @@ impl Topology {
         let chain = (1..nb).all(|i| parent[i] == i - 1);
         // no rotation: cos 1 and sin +0 exactly (a sine of -0 takes the general way)
         let unrotated = |x: &Transform| x.c.to_bits() == 1.0f64.to_bits() && x.s.to_bits() == 0;
-        let all_unrotated = (1..nb).all(|i| unrotated(&x_tree[i]));
-        let unrotated_revolute = all_unrotated && (1..nb).all(|i| joint_type[i].is_revolute());
+        let unrotated_revolute = (1..nb).all(|i| joint_type[i].is_revolute() && unrotated(&x_tree[i]));
+        // the poses from the summed angles read no placement's rotation, so a sine of either
+        // zero takes them (a model and its description's round trip, which may turn -0 into +0,
+        // get the same poses)
+        let all_unrotated = (1..nb).all(|i| x_tree[i].c == 1.0 && x_tree[i].s == 0.0);
         let signs = (1..nb)
             .map(|i| match joint_type[i] {
                 JointType::Revolute => 1.0,
